@@ -1,0 +1,98 @@
+"""Edge lists of adjacency matrices: the O(|E|) form in which every law is evaluated.
+
+An edge ``e`` is the pair ``(receivers[e], senders[e]) = (i, j)`` with weight ``a_ij > 0``:
+agent i uses information from agent j (docs/conventions.md). Edges are sorted by receiver
+(CSR order), so per-receiver sums are ``np.add.reduceat`` over contiguous slices.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ._checks import as_float_array
+
+__all__ = ["EdgeList"]
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class EdgeList:
+    """The edges of an adjacency matrix, sorted by receiver.
+
+    Attributes:
+        num_agents: n.
+        receivers: ``(m,)`` int, the i of each edge (non-decreasing).
+        senders: ``(m,)`` int, the j of each edge.
+        weights: ``(m,)`` float, ``a_ij > 0``.
+        row_starts: ``(n + 1,)`` int, edges of receiver i are ``row_starts[i]:row_starts[i+1]``.
+    """
+
+    num_agents: int
+    receivers: np.ndarray
+    senders: np.ndarray
+    weights: np.ndarray
+    row_starts: np.ndarray
+
+    @classmethod
+    def from_adjacency(cls, A, receivers=None, *, check: bool = True) -> EdgeList:
+        """Edges of ``A (n, n)``; with ``receivers`` (indices), only the rows of those agents.
+
+        ``check`` validates ``A`` as an adjacency matrix (square, finite, non-negative); set it
+        to False only for matrices already checked.
+        """
+        if check:
+            A = as_float_array(A, "A")
+            if A.ndim != 2 or A.shape[0] != A.shape[1]:
+                raise ValueError(f"A must be a square (n, n) adjacency matrix, got shape {A.shape}")
+            if np.any(A < 0):
+                i, j = np.argwhere(A < 0)[0]
+                raise ValueError(f"A must have non-negative weights, but a_{i}{j} = {A[i, j]!r}")
+        else:
+            A = np.asarray(A, dtype=float)
+        n = A.shape[0]
+        if receivers is None:
+            rows, cols = np.nonzero(A > 0)
+        else:
+            selected = np.zeros(n, dtype=bool)
+            selected[np.asarray(receivers, dtype=int)] = True
+            rows, cols = np.nonzero((A > 0) & selected[:, None])
+        weights = A[rows, cols]
+        row_starts = np.searchsorted(rows, np.arange(n + 1))
+        return cls(n, rows, cols, weights, row_starts)
+
+    @property
+    def num_edges(self) -> int:
+        return int(self.receivers.size)
+
+    def sum_by_receiver(self, values: np.ndarray) -> np.ndarray:
+        """``out[i] = sum over edges e with receivers[e] == i of values[e]``; ``(m, ...) -> (n, ...)``."""
+        values = np.asarray(values)
+        n = self.num_agents
+        out = np.zeros((n,) + values.shape[1:], dtype=values.dtype)
+        if self.num_edges == 0:
+            return out
+        nonempty = self.row_starts[1:] > self.row_starts[:-1]
+        starts = self.row_starts[:-1][nonempty]
+        out[nonempty] = np.add.reduceat(values, starts, axis=0)
+        return out
+
+    def weighted_sum(self, values: np.ndarray) -> np.ndarray:
+        """``out[i] = sum_j a_ij values[e]`` for per-edge ``values (m, ...)``."""
+        values = np.asarray(values)
+        w = self.weights.reshape((-1,) + (1,) * (values.ndim - 1))
+        return self.sum_by_receiver(w * values)
+
+    def degrees(self) -> np.ndarray:
+        """Row sums ``d_i = sum_j a_ij`` ``(n,)`` (the D of the Laplacian D - A)."""
+        return self.sum_by_receiver(self.weights)
+
+    def agents(self) -> np.ndarray:
+        """Sorted indices of the agents that appear in some edge (as receiver or sender)."""
+        return np.union1d(self.receivers, self.senders)
+
+    def to_adjacency(self) -> np.ndarray:
+        """The dense ``(n, n)`` adjacency matrix of these edges."""
+        A = np.zeros((self.num_agents, self.num_agents))
+        A[self.receivers, self.senders] = self.weights
+        return A

@@ -1,0 +1,54 @@
+"""Packing of the Drake port vectors (docs/conventions.md, "Array layouts").
+
+No validation here: measured poses may be noisy matrices that are not in SE(3).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "POSE_SIZE",
+    "pack_poses",
+    "unpack_poses",
+    "pack_adjacency",
+    "unpack_adjacency",
+]
+
+POSE_SIZE = 12
+"""Entries per agent on a pose port: ``[R.ravel() (row-major), T]``."""
+
+
+def pack_poses(G) -> np.ndarray:
+    """``(n, 4, 4)`` (or ``(4, 4)``) poses -> the ``(12 n,)`` pose bus."""
+    G = np.asarray(G, dtype=float)
+    G = G.reshape((-1, 4, 4))
+    return np.concatenate([G[:, :3, :3].reshape(-1, 9), G[:, :3, 3]], axis=1).ravel()
+
+
+def unpack_poses(vector, num_agents: int | None = None) -> np.ndarray:
+    """The ``(12 n,)`` pose bus -> ``(n, 4, 4)`` homogeneous matrices."""
+    v = np.asarray(vector, dtype=float)
+    n = v.size // POSE_SIZE if num_agents is None else int(num_agents)
+    if v.size != POSE_SIZE * n:
+        raise ValueError(f"a pose bus of {n} agents has {POSE_SIZE * n} entries, got {v.size}")
+    v = v.reshape(n, POSE_SIZE)
+    G = np.zeros((n, 4, 4))
+    G[:, :3, :3] = v[:, :9].reshape(n, 3, 3)
+    G[:, :3, 3] = v[:, 9:]
+    G[:, 3, 3] = 1.0
+    return G
+
+
+def pack_adjacency(A) -> np.ndarray:
+    """``(n, n)`` -> ``(n * n,)``, row-major."""
+    return np.asarray(A, dtype=float).ravel()
+
+
+def unpack_adjacency(vector, num_agents: int | None = None) -> np.ndarray:
+    """``(n * n,)`` -> ``(n, n)``."""
+    v = np.asarray(vector, dtype=float)
+    n = int(round(np.sqrt(v.size))) if num_agents is None else int(num_agents)
+    if v.size != n * n:
+        raise ValueError(f"an adjacency vector of {n} agents has {n * n} entries, got {v.size}")
+    return v.reshape(n, n)

@@ -1,0 +1,231 @@
+"""Local representations of SO(3): ``y = f(R) = g(theta) u`` (the paper's Section 2.2).
+
+``REPRESENTATIONS[name]`` gives a :class:`Representation` with
+
+* ``from_rotation(R)``: ``g(theta) u``, evaluated wherever the formula is defined, also outside
+  the injectivity region (the laws are used there too);
+* ``to_rotation(y)``: the inverse, raising ``ValueError`` where ``f`` cannot be inverted
+  (``|y| > r'``);
+* ``g``, ``g_inverse``, ``injectivity_radius`` (r) and ``image_radius`` (r');
+* ``jacobian(y)``: ``L_y`` with ``dy/dt = L_y omega`` for the body angular velocity ``omega``
+  (``dR/dt = R hat(omega)``); raises outside the open image ball, where ``f`` is not a chart;
+* ``contains(R, radius=None)``: whether rotations lie in ``B_r(I)`` (or a smaller ball), so
+  scenarios can warn when initial conditions leave the region a proposition needs.
+
+Names: ``"axis_angle"`` (g = theta), ``"rodrigues"`` (tan(theta/2)), ``"modified_rodrigues"``
+(tan(theta/4)), ``"sin"`` (``(R - R^T)^vee = 2 sin(theta) u``: we take g = 2 sin(theta), see
+docs/conventions.md) and ``"quaternion_vector"`` (sin(theta/2)).
+
+The Jacobian of every representation follows from the axis-angle one (the paper's (4)):
+``L_y = g'(theta) u u^T + (g(theta)/2) cot(theta/2) (I - u u^T) + (g(theta)/2) hat(u)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import numpy as np
+
+from ._checks import as_float_array, check_rotations, check_trailing_shape
+from .lie import hat, so3_exp, so3_log
+
+__all__ = ["Representation", "REPRESENTATIONS", "get_representation"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Representation:
+    """A local representation ``f(R) = g(theta) u`` of SO(3) around the identity."""
+
+    name: str
+    description: str
+    g: Callable[[np.ndarray], np.ndarray]
+    """g(theta): odd, analytic, strictly increasing on (-r, r)."""
+    g_inverse: Callable[[np.ndarray], np.ndarray]
+    """theta = g^-1(s) for 0 <= s <= r'."""
+    g_prime: Callable[[np.ndarray], np.ndarray]
+    g_over_theta: Callable[[np.ndarray], np.ndarray]
+    """g(theta)/theta, accurate at theta = 0."""
+    half_g_cot_half: Callable[[np.ndarray], np.ndarray]
+    """(g(theta)/2) cot(theta/2), accurate at theta = 0 and at theta = pi."""
+    injectivity_radius: float
+    """r: f is a diffeomorphism from the open ball B_r(I) onto B_{r'}(0)."""
+    image_radius: float
+    """r' = sup_{s < r} g(s) (inf for the Rodrigues parameters)."""
+
+    def __repr__(self) -> str:
+        return f"REPRESENTATIONS[{self.name!r}]"
+
+    # -- maps ---------------------------------------------------------------------------------
+
+    def from_rotation(self, R, *, check: bool = True) -> np.ndarray:
+        """``y = g(theta) u`` of rotations ``R (..., 3, 3)``; returns ``(..., 3)``.
+
+        Defined on all of SO(3) except where g itself is infinite (Rodrigues at theta = pi).
+        """
+        x = so3_log(R, check=check)
+        theta = np.linalg.norm(x, axis=-1)
+        if self.name == "rodrigues" and np.any(theta >= np.pi - 1e-12):
+            raise ValueError(
+                "the Rodrigues parameters tan(theta/2) u are infinite at theta = pi; "
+                f"got a rotation with theta = {float(theta.max()):.15g}"
+            )
+        return self.g_over_theta(theta)[..., None] * x
+
+    def to_rotation(self, y) -> np.ndarray:
+        """The rotation ``R`` with ``f(R) = y`` for ``y (..., 3)`` with ``|y| <= r'``."""
+        y = self._check_vectors(y, closed=True)
+        s = np.linalg.norm(y, axis=-1)
+        theta = self.g_inverse(s)
+        return so3_exp((1.0 / self.g_over_theta(theta))[..., None] * y)
+
+    def jacobian(self, y) -> np.ndarray:
+        """``L_y (..., 3, 3)`` with ``dy/dt = L_y omega`` (body angular velocity), for ``|y| < r'``."""
+        y = self._check_vectors(y, closed=False)
+        theta = self.g_inverse(np.linalg.norm(y, axis=-1))
+        return self._jacobian_at(theta, y)
+
+    def jacobian_inverse(self, y) -> np.ndarray:
+        """``L_y^-1``; raises where the representation is not invertible."""
+        return np.linalg.inv(self.jacobian(y))
+
+    def _jacobian_at(self, theta, y):
+        """L_y from theta = |x| and y = g(theta) u (no checks)."""
+        gt = self.g_over_theta(theta)
+        safe = np.where(gt == 0, 1.0, gt)
+        x = y / safe[..., None]  # the rotation vector theta u
+        # u u^T = x x^T / theta^2 ; cancel theta^2 with the Taylor-safe coefficient
+        small = theta < 1e-8
+        th = np.where(small, 1.0, theta)
+        a = self.g_prime(theta)  # coefficient of u u^T
+        b = self.half_g_cot_half(theta)  # coefficient of (I - u u^T)
+        xxT = x[..., :, None] * x[..., None, :]
+        uuT = np.where(small[..., None, None], 0.0, xxT / (th * th)[..., None, None])
+        return b[..., None, None] * np.eye(3) + (a - b)[..., None, None] * uuT + 0.5 * hat(y)
+
+    # -- membership ---------------------------------------------------------------------------
+
+    def contains(self, R, radius: float | None = None) -> np.ndarray:
+        """Boolean ``(...)``: rotation angle ``theta < radius`` (default ``r``, the chart's domain)."""
+        R = check_rotations(R)
+        bound = self.injectivity_radius if radius is None else float(radius)
+        if not (0.0 < bound <= np.pi):
+            raise ValueError(f"radius must be in (0, pi], got {radius!r}")
+        return np.linalg.norm(so3_log(R, check=False), axis=-1) < bound
+
+    def _check_vectors(self, y, *, closed: bool) -> np.ndarray:
+        y = as_float_array(y, "y")
+        check_trailing_shape(y, (3,), "y")
+        s = np.linalg.norm(y, axis=-1)
+        bound = self.image_radius
+        bad = (s > bound * (1 + 1e-12)) if closed else (s >= bound)
+        if np.any(bad):
+            region = "closed" if closed else "open"
+            raise ValueError(
+                f"{self.name}: |y| = {float(s[bad].max() if s.ndim else s):.6g} is outside the "
+                f"{region} image ball of radius r' = {bound:.6g}; the representation is not "
+                "invertible there"
+            )
+        return y
+
+
+def _series(small, approx, exact_fn, x):
+    safe = np.where(small, 1.0, x)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        exact = exact_fn(safe)
+    return np.where(small, approx, exact)
+
+
+def _make() -> dict[str, Representation]:
+    reps = {}
+
+    def asarray(f):
+        return lambda t: f(np.asarray(t, dtype=float))
+
+    # axis-angle: g = theta
+    reps["axis_angle"] = Representation(
+        name="axis_angle",
+        description="axis-angle x = theta u (g = theta)",
+        g=asarray(lambda t: t),
+        g_inverse=asarray(lambda s: np.clip(s, 0.0, np.pi)),
+        g_prime=asarray(lambda t: np.ones_like(t)),
+        g_over_theta=asarray(lambda t: np.ones_like(t)),
+        # (theta/2) cot(theta/2)
+        half_g_cot_half=asarray(
+            lambda t: _series(np.abs(t) < 1e-4, 1.0 - t * t / 12.0, lambda a: (a / 2) / np.tan(a / 2), t)
+        ),
+        injectivity_radius=np.pi,
+        image_radius=np.pi,
+    )
+    # Rodrigues: g = tan(theta/2); (g/2) cot(theta/2) = 1/2
+    reps["rodrigues"] = Representation(
+        name="rodrigues",
+        description="Rodrigues parameters (Gibbs vector) tan(theta/2) u",
+        g=asarray(lambda t: np.tan(t / 2)),
+        g_inverse=asarray(lambda s: 2 * np.arctan(s)),
+        g_prime=asarray(lambda t: 0.5 / np.cos(t / 2) ** 2),
+        g_over_theta=asarray(
+            lambda t: _series(np.abs(t) < 1e-4, 0.5 + t * t / 24.0, lambda a: np.tan(a / 2) / a, t)
+        ),
+        half_g_cot_half=asarray(lambda t: 0.5 * np.ones_like(t)),
+        injectivity_radius=np.pi,
+        image_radius=np.inf,
+    )
+    # modified Rodrigues: g = tan(theta/4); (g/2) cot(theta/2) = (1 - g^2)/4
+    reps["modified_rodrigues"] = Representation(
+        name="modified_rodrigues",
+        description="modified Rodrigues parameters tan(theta/4) u",
+        g=asarray(lambda t: np.tan(t / 4)),
+        g_inverse=asarray(lambda s: 4 * np.arctan(np.clip(s, 0.0, 1.0))),
+        g_prime=asarray(lambda t: 0.25 / np.cos(t / 4) ** 2),
+        g_over_theta=asarray(
+            lambda t: _series(np.abs(t) < 1e-4, 0.25 + t * t / 192.0, lambda a: np.tan(a / 4) / a, t)
+        ),
+        half_g_cot_half=asarray(lambda t: 0.25 * (1.0 - np.tan(t / 4) ** 2)),
+        injectivity_radius=np.pi,
+        image_radius=1.0,
+    )
+    # (R - R^T)^vee = 2 sin(theta) u; (g/2) cot(theta/2) = 1 + cos(theta)
+    reps["sin"] = Representation(
+        name="sin",
+        description="(R - R^T)^vee = 2 sin(theta) u (g = 2 sin theta)",
+        g=asarray(lambda t: 2 * np.sin(t)),
+        g_inverse=asarray(lambda s: np.arcsin(np.clip(s / 2, 0.0, 1.0))),
+        g_prime=asarray(lambda t: 2 * np.cos(t)),
+        g_over_theta=asarray(
+            lambda t: _series(np.abs(t) < 1e-4, 2.0 - t * t / 3.0, lambda a: 2 * np.sin(a) / a, t)
+        ),
+        half_g_cot_half=asarray(lambda t: 1.0 + np.cos(t)),
+        injectivity_radius=np.pi / 2,
+        image_radius=2.0,
+    )
+    # quaternion vector part: g = sin(theta/2); (g/2) cot(theta/2) = cos(theta/2)/2
+    reps["quaternion_vector"] = Representation(
+        name="quaternion_vector",
+        description="vector part of the unit quaternion sin(theta/2) u",
+        g=asarray(lambda t: np.sin(t / 2)),
+        g_inverse=asarray(lambda s: 2 * np.arcsin(np.clip(s, 0.0, 1.0))),
+        g_prime=asarray(lambda t: 0.5 * np.cos(t / 2)),
+        g_over_theta=asarray(
+            lambda t: _series(np.abs(t) < 1e-4, 0.5 - t * t / 48.0, lambda a: np.sin(a / 2) / a, t)
+        ),
+        half_g_cot_half=asarray(lambda t: 0.5 * np.cos(t / 2)),
+        injectivity_radius=np.pi,
+        image_radius=1.0,
+    )
+    return reps
+
+
+REPRESENTATIONS: dict[str, Representation] = _make()
+
+
+def get_representation(name) -> Representation:
+    """``REPRESENTATIONS[name]`` (or ``name`` itself if it is a Representation), else a clear error."""
+    if isinstance(name, Representation):
+        return name
+    try:
+        return REPRESENTATIONS[name]
+    except (KeyError, TypeError):
+        raise ValueError(
+            f"unknown representation {name!r}; expected one of {sorted(REPRESENTATIONS)}"
+        ) from None
