@@ -83,7 +83,8 @@ def _check_weights(A, name: str = "A", num_agents: int | None = None) -> np.ndar
     if np.any(A < 0):
         i, j = np.argwhere(A < 0)[0]
         raise ValueError(
-            f"{name} must have non-negative weights a_ij >= 0, but {name}[{i}, {j}] = {A[i, j]!r}"
+            f"{name} must have non-negative weights a_ij >= 0, but "
+            f"{name}[{i}, {j}] = {float(A[i, j])!r}"
         )
     return A
 
@@ -103,7 +104,7 @@ def check_adjacency(A, num_agents: int | None = None, *, name: str = "A") -> np.
         i = int(np.flatnonzero(diagonal <= 0)[0])
         raise ValueError(
             f"{name} must have self-loops a_ii > 0 (the paper assumes i in N_i), but "
-            f"{name}[{i}, {i}] = {A[i, i]!r}; add them with graphs.with_self_loops({name})"
+            f"{name}[{i}, {i}] = {float(A[i, i])!r}; add them with graphs.with_self_loops({name})"
         )
     return A
 
@@ -378,8 +379,8 @@ def _check_times(times, name: str) -> np.ndarray:
     if np.any(steps <= 0):
         k = int(np.flatnonzero(steps <= 0)[0]) + 1
         raise ValueError(
-            f"{name} must be strictly increasing, but {name}[{k}] = {t[k]!r} <= "
-            f"{name}[{k - 1}] = {t[k - 1]!r}"
+            f"{name} must be strictly increasing, but {name}[{k}] = {float(t[k])!r} <= "
+            f"{name}[{k - 1}] = {float(t[k - 1])!r}"
         )
     return t
 
@@ -387,7 +388,7 @@ def _check_times(times, name: str) -> np.ndarray:
 def _check_query_times(t) -> np.ndarray:
     t = np.asarray(t, dtype=float)
     if np.any(np.isnan(t)):
-        raise ValueError(f"t must not be NaN, got {t!r}")
+        raise ValueError(f"t must be a time (or array of times) without NaN, got {t.tolist()!r}")
     return t
 
 
@@ -449,14 +450,14 @@ class AgentSwitchingSignal:
             k, j = np.argwhere(table < 0)[0]
             where = "initial_row" if k == 0 else f"rows[{k - 1}]"
             raise ValueError(
-                f"{where} must have non-negative weights, but entry {j} is {table[k, j]!r}"
+                f"{where} must have non-negative weights, but entry {j} is {float(table[k, j])!r}"
             )
         if np.any(table[:, agent] <= 0):
             k = int(np.flatnonzero(table[:, agent] <= 0)[0])
             where = "initial_row" if k == 0 else f"rows[{k - 1}]"
             raise ValueError(
                 f"{where} must have a self-loop a_ii > 0 at entry {agent} (agent {agent}), "
-                f"got {table[k, agent]!r}"
+                f"got {float(table[k, agent])!r}"
             )
         object.__setattr__(self, "agent", agent)
         object.__setattr__(self, "initial_row", _readonly(initial_row))
@@ -484,8 +485,9 @@ class AgentSwitchingSignal:
             k = int(np.flatnonzero(short)[0])
             raise ValueError(
                 f"agent {self.agent} violates the dwell time tau_D = {tau_D!r}: switches at "
-                f"times[{k}] = {self.times[k]!r} and times[{k + 1}] = {self.times[k + 1]!r} "
-                f"are only {gaps[k]!r} apart"
+                f"times[{k}] = {float(self.times[k])!r} and "
+                f"times[{k + 1}] = {float(self.times[k + 1])!r} "
+                f"are only {float(gaps[k])!r} apart"
             )
         return self.dwell_time()
 
@@ -541,7 +543,7 @@ class SwitchingSchedule:
                 k = int(np.argmax(np.abs(steps - period)))
                 raise ValueError(
                     f"period = {period!r} but switching_times are not uniformly spaced by it: "
-                    f"switching_times[{k + 1}] - switching_times[{k}] = {steps[k]!r}"
+                    f"switching_times[{k + 1}] - switching_times[{k}] = {float(steps[k])!r}"
                 )
         object.__setattr__(self, "initial_adjacency", _readonly(A0))
         object.__setattr__(self, "switching_times", _readonly(times))
@@ -709,6 +711,9 @@ class SwitchingSchedule:
         (quasi-) strong connectivity with ``T^sigma = window``. ``until`` defaults to the last
         switching time (or ``start``), which covers all ``t >= start``: after the last switch
         every window's union is the last graph, the same as the window starting at that switch.
+        The last graph holds forever, so a finite schedule whose last graph is not connected
+        fails by default; pass ``until = horizon - window`` to check only windows that end
+        before a simulation horizon.
 
         Why finitely many windows suffice: let ``s_0 = start < s_1 < ... `` be ``start`` and the
         switching times in ``(start, until]``. For ``t in [s_k, s_{k+1})`` the graph active at
