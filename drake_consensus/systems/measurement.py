@@ -1,0 +1,209 @@
+"""Sampled, noisy measurement of the pose bus (the paper's "additive absolute noise")."""
+
+from __future__ import annotations
+
+import operator
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from .. import lie
+from .._checks import check_choice, check_nonnegative, check_positive
+from ..layout import POSE_SIZE, pack_poses, unpack_poses
+
+__all__ = ["NOISE_MODELS", "NoisyPoseSampler", "apply_measurement_noise", "measurement_noise"]
+
+NOISE_MODELS = ("none", "additive", "on_manifold")
+"""Rotation noise models of :class:`NoisyPoseSampler`."""
+
+
+def _check_count(value, name: str, *, minimum: int) -> int:
+    """An integer (not a bool) >= ``minimum``."""
+    if isinstance(value, bool | np.bool_):
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    try:
+        k = operator.index(value)
+    except TypeError as error:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}") from error
+    if k < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(k)
+
+
+def measurement_noise(
+    *, seed: int, sample: int, num_agents: int, magnitude: float, translation_magnitude: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The noise vectors of sample ``sample``: ``(eta (n, 3), delta (n, 3))``.
+
+    ``eta_i = magnitude * u_i`` and ``delta_i = translation_magnitude * w_i`` with ``u_i``,
+    ``w_i`` independent and uniform on the unit sphere S^2
+    (:func:`drake_consensus.lie.random_unit_vectors`), drawn in that order (all ``u``, then all
+    ``w``) from ``np.random.default_rng([seed, sample])``. The draw does not depend on the
+    magnitudes, so changing one magnitude never changes the other noise.
+    """
+    rng = np.random.default_rng([seed, sample])
+    u = lie.random_unit_vectors(num_agents, rng)
+    w = lie.random_unit_vectors(num_agents, rng)
+    return magnitude * u, translation_magnitude * w
+
+
+def apply_measurement_noise(G, eta, delta, noise: str) -> np.ndarray:
+    """Measured poses ``(n, 4, 4)`` of the true poses ``G (n, 4, 4)`` under a noise model.
+
+    - ``"additive"``: ``R_meas = R + hat(eta)`` (not a rotation: the paper's model);
+    - ``"on_manifold"``: ``R_meas = R exp(hat(eta))``;
+    - ``"none"``: ``R_meas = R``.
+
+    In every model ``T_meas = T + delta``.
+    """
+    check_choice(noise, NOISE_MODELS, "noise")
+    measured = np.array(G, dtype=float, copy=True)
+    if noise == "additive":
+        measured[:, :3, :3] += lie.hat(eta)
+    elif noise == "on_manifold":
+        measured[:, :3, :3] = measured[:, :3, :3] @ lie.so3_exp(eta)
+    measured[:, :3, 3] += delta
+    return measured
+
+
+class NoisyPoseSampler(LeafSystem):
+    """Samples the pose bus periodically, adds measurement noise and holds the result.
+
+    .. pydrake_system::
+
+        name: NoisyPoseSampler
+        input_ports:
+        - poses
+        output_ports:
+        - measured_poses
+
+    - ``poses`` (12 n): the true pose bus (:func:`drake_consensus.layout.pack_poses`).
+    - ``measured_poses`` (12 n): the held measurement, same layout. It is the discrete state
+      itself: constant between samples, no direct feedthrough. With additive noise its
+      rotation blocks are not rotation matrices.
+
+    Samples are taken at ``t_k = offset + k h`` (``h = period``) by a periodic discrete
+    update: the measurement of the poses at ``t_k`` is held over ``[t_k, t_{k+1})`` (a log
+    sample taken exactly at ``t_k`` still shows the previous measurement, as for Drake's
+    ``ZeroOrderHold``).
+
+    Noise model of sample ``k``, agent ``i`` (documented precisely because published numbers
+    depend on it): ``eta_i = magnitude * u_i`` with ``u_i`` uniform on the unit sphere, drawn
+    independently per agent and sample. Hence ``hat(eta_i)`` has spectral norm exactly
+    ``magnitude`` and Frobenius norm ``sqrt(2) * magnitude``; the paper's "random skew
+    symmetric matrices whose magnitudes were equal to 0.1" is ``magnitude = 0.1``.
+
+    - ``noise="additive"`` (the paper's): ``R_meas = R + hat(eta)``, not a rotation;
+    - ``noise="on_manifold"``: ``R_meas = R exp(hat(eta))``, a rotation at geodesic distance
+      exactly ``magnitude`` from ``R``;
+    - ``noise="none"``: no rotation noise (with ``translation_magnitude = 0``: a plain sampler;
+      for noise-free sampling a Drake ``ZeroOrderHold`` does the same).
+
+    Translation noise, independent of the rotation model: ``T_meas = T + delta_i`` with
+    ``delta_i = translation_magnitude * w_i``, ``w_i`` uniform on the unit sphere.
+
+    Randomness is counter-based and reproducible: sample ``k`` draws from
+    ``np.random.default_rng([seed, k])`` (:func:`measurement_noise`), with ``k`` the sample
+    counter kept in the discrete state. The seed is carried by the system, not by the context:
+    Drake's ``SetRandomContext`` never reaches Python systems (their ``SetRandomState``
+    overrides are not called, and it resets their state to the model values), so each Monte
+    Carlo run must construct its sampler with its own ``seed``.
+
+    Initial measurement: an initialization event measures the poses present at
+    ``Simulator.Initialize()`` with the noise of sample 0, so downstream controllers and loggers
+    see a measurement of the initial poses from the start, never zeros. The counter is not
+    advanced by it: with ``offset = 0`` (the default) the periodic sample at ``t = 0``
+    reproduces it exactly (same poses, same noise); with ``offset > 0`` the held value on
+    ``[0, offset)`` is the initial pose with sample 0's noise, and sample 0 is then re-drawn
+    with the same noise at ``t = offset``. Without a simulator (a bare default context) the
+    held measurement is the model value: identity poses, counter 0.
+
+    Args:
+        num_agents: n >= 1.
+        period: the sample period ``h`` > 0 (s).
+        noise: one of :data:`NOISE_MODELS`.
+        magnitude: ``|eta_i|`` (rad), >= 0.
+        translation_magnitude: ``|delta_i|`` (m), >= 0.
+        seed: non-negative integer seed of the noise.
+        offset: the first sample time (s), >= 0.
+    """
+
+    def __init__(
+        self,
+        *,
+        num_agents: int,
+        period: float,
+        noise: str = "additive",
+        magnitude: float = 0.1,
+        translation_magnitude: float = 0.0,
+        seed: int = 0,
+        offset: float = 0.0,
+    ):
+        super().__init__()
+        self._n = _check_count(num_agents, "num_agents", minimum=1)
+        self._period = check_positive(period, "period")
+        offset = check_nonnegative(offset, "offset")
+        self._noise = check_choice(noise, NOISE_MODELS, "noise")
+        self._magnitude = check_nonnegative(magnitude, "magnitude")
+        self._translation_magnitude = check_nonnegative(
+            translation_magnitude, "translation_magnitude"
+        )
+        self._seed = _check_count(seed, "seed", minimum=0)
+        self._noisy = (noise != "none" and self._magnitude > 0) or self._translation_magnitude > 0
+
+        size = POSE_SIZE * self._n
+        self._measured_index = self.DeclareDiscreteState(
+            pack_poses(np.broadcast_to(np.eye(4), (self._n, 4, 4)))
+        )
+        self._counter_index = self.DeclareDiscreteState(1)
+        self._poses_port = self.DeclareVectorInputPort(name="poses", size=size)
+        self.DeclareInitializationDiscreteUpdateEvent(update=self._Initialize)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=self._period, offset_sec=offset, update=self._Sample
+        )
+        self._measured_port = self.DeclareStateOutputPort("measured_poses", self._measured_index)
+
+    @property
+    def period(self) -> float:
+        """The sample period ``h`` (s)."""
+        return self._period
+
+    @property
+    def seed(self) -> int:
+        """The seed of the noise."""
+        return self._seed
+
+    def get_poses_input_port(self):
+        """The ``poses`` input port (12 n)."""
+        return self._poses_port
+
+    def get_measured_poses_output_port(self):
+        """The ``measured_poses`` output port (12 n)."""
+        return self._measured_port
+
+    def GetSampleCount(self, context) -> int:
+        """The number of periodic samples taken so far in this system's ``context``."""
+        return round(float(context.get_discrete_state(self._counter_index).value()[0]))
+
+    def _measure(self, context, sample: int) -> np.ndarray:
+        poses = self._poses_port.Eval(context)
+        if not self._noisy:
+            return np.array(poses, copy=True)
+        eta, delta = measurement_noise(
+            seed=self._seed,
+            sample=sample,
+            num_agents=self._n,
+            magnitude=self._magnitude,
+            translation_magnitude=self._translation_magnitude,
+        )
+        G = unpack_poses(poses, self._n)
+        return pack_poses(apply_measurement_noise(G, eta, delta, self._noise))
+
+    def _Initialize(self, context, discrete_state) -> None:
+        sample = self.GetSampleCount(context)
+        discrete_state.set_value(int(self._measured_index), self._measure(context, sample))
+
+    def _Sample(self, context, discrete_state) -> None:
+        sample = self.GetSampleCount(context)
+        discrete_state.set_value(int(self._measured_index), self._measure(context, sample))
+        discrete_state.set_value(int(self._counter_index), [float(sample + 1)])
