@@ -731,31 +731,40 @@ def test_uniform_connectivity_checks_after_the_last_switch():
     assert s.is_uniformly_connected(1.5, until=2.0)
 
 
-@pytest.mark.parametrize("seed", range(12))
-def test_uniform_connectivity_agrees_with_dense_sweep(seed):
-    """The finitely many windows checked give the same answer as a dense sweep over t."""
+def _sweep_case(seed):
     rng = np.random.default_rng(1000 + seed)
-    schedule = _random_schedule(rng, n=4, m=8, p=0.25)
-    gap = np.min(np.diff(schedule.switching_times))
+    schedule = _random_schedule(rng, n=4, m=8, p=0.3)
     window = rng.uniform(0.5, 4.0)
     kind = ["quasi_strong", "strong"][seed % 2]
+    return schedule, window, kind
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_uniform_connectivity_agrees_with_dense_sweep(seed):
+    """The finitely many windows checked give the same answer as a dense sweep over t.
+
+    Within [s_k, s_{k+1}) the union only grows with t, so the first failing t of the sweep
+    (which contains every switching time) is exactly first_disconnected_window.
+    """
+    schedule, window, kind = _sweep_case(seed)
     until = float(schedule.switching_times[-1])
-    sweep = np.concatenate([np.arange(0.0, until, gap / 4), schedule.switching_times, [until]])
-    sweep = sweep[(sweep >= 0.0) & (sweep <= until)]
+    sweep = np.concatenate([np.arange(0.0, until, 0.01), schedule.switching_times, [until]])
+    sweep = np.unique(sweep[(sweep >= 0.0) & (sweep <= until)])
     check = graphs.is_strongly_connected if kind == "strong" else graphs.is_quasi_strongly_connected
-    expected = all(check(schedule.union_over(t, t + window)) for t in sweep)
-    assert schedule.is_uniformly_connected(window, kind=kind) == expected
+    failing = (t for t in sweep if not check(schedule.union_over(t, t + window)))
+    expected_first = next(failing, None)
+    expected_first = None if expected_first is None else float(expected_first)
+    assert schedule.first_disconnected_window(window, kind=kind) == expected_first
+    assert schedule.is_uniformly_connected(window, kind=kind) == (expected_first is None)
 
 
-def test_dense_sweep_comparison_sees_both_outcomes():
+def test_dense_sweep_comparison_sees_all_outcomes():
     outcomes = set()
-    for seed in range(12):
-        rng = np.random.default_rng(1000 + seed)
-        schedule = _random_schedule(rng, n=4, m=8, p=0.25)
-        window = rng.uniform(0.5, 4.0)
-        kind = ["quasi_strong", "strong"][seed % 2]
-        outcomes.add(schedule.is_uniformly_connected(window, kind=kind))
-    assert outcomes == {True, False}
+    for seed in range(30):
+        schedule, window, kind = _sweep_case(seed)
+        first = schedule.first_disconnected_window(window, kind=kind)
+        outcomes.add("none" if first is None else "start" if first == 0.0 else "later")
+    assert outcomes == {"none", "start", "later"}
 
 
 @pytest.mark.parametrize(
