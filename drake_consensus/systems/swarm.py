@@ -1,0 +1,419 @@
+"""Vectorized ("swarm") form of the kinematic diagram: one leaf system for all agents.
+
+The per-agent form (``KinematicAgent`` + ``ConsensusController`` per agent, gathered by a
+``Multiplexer``) mirrors the paper's block diagram; the swarm form integrates the **same ODE**
+with one plant for all agents' kinematics ``dG_i/dt = G_i xi_i^`` and one controller for all
+agents' laws, both batched over the leading agent axis (docs/conventions.md). Selected in a
+scenario with ``form: swarm``; the switching-topology and measurement blocks are shared.
+
+* :class:`KinematicSwarm`: continuous state ``7 n`` = per agent ``[q_wxyz, T]`` in agent order,
+  exactly the stacked states of ``n`` ``KinematicAgent`` blocks (same derivative, including the
+  quaternion norm-stabilisation term), so an integrator sees the identical state vector.
+* :class:`SampledKinematicSwarm`: exact sampled-data plant, ``G_i <- G_i exp(h xi_i^)`` every
+  ``period`` (discrete state ``12 n``).
+* :class:`SwarmConsensusController`: ``laws.evaluate_law`` over the :class:`~edges.EdgeList`
+  of the current graph (O(|E|)); the edge list lives in a Drake cache entry whose only
+  prerequisite is the ``adjacency`` input port, so it is re-derived only when the graph
+  switches.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import (
+    BasicVector,
+    LeafSystem,
+    ValueProducer,
+)
+
+from .. import laws
+from .._checks import as_float_array, check_nonnegative, check_poses, check_positive
+from ..edges import EdgeList
+from ..layout import POSE_SIZE, pack_poses, unpack_poses
+from ..lie import project_to_rotation, rotation_to_quaternion, se3_exp
+
+__all__ = [
+    "AddKinematicSwarm",
+    "AddSampledKinematicSwarm",
+    "AddSwarmConsensusController",
+    "KinematicSwarm",
+    "SampledKinematicSwarm",
+    "SwarmConsensusController",
+    "kinematic_state_derivative",
+    "poses_from_kinematic_state",
+]
+
+STATE_SIZE = 7
+"""Continuous states per agent: ``[q_wxyz (4), T (3)]``."""
+
+TWIST_SIZE = 6
+
+
+# -- maths (numpy, batched over agents) ------------------------------------------------------
+
+
+def poses_from_kinematic_state(x: np.ndarray) -> np.ndarray:
+    """The ``(n, 12)`` pose rows ``[R(q/|q|).ravel(), T]`` of kinematic states ``x (n, 7)``.
+
+    Unchecked fast path (the quaternion is normalized; a zero quaternion gives NaN).
+    """
+    q = x[:, :4]
+    q = q / np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]
+    w, a, b, c = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    out = np.empty((x.shape[0], POSE_SIZE))
+    out[:, 0] = 1.0 - 2.0 * (b * b + c * c)
+    out[:, 1] = 2.0 * (a * b - w * c)
+    out[:, 2] = 2.0 * (a * c + w * b)
+    out[:, 3] = 2.0 * (a * b + w * c)
+    out[:, 4] = 1.0 - 2.0 * (a * a + c * c)
+    out[:, 5] = 2.0 * (b * c - w * a)
+    out[:, 6] = 2.0 * (a * c - w * b)
+    out[:, 7] = 2.0 * (b * c + w * a)
+    out[:, 8] = 1.0 - 2.0 * (a * a + b * b)
+    out[:, 9:] = x[:, 4:]
+    return out
+
+
+def kinematic_state_derivative(
+    x: np.ndarray, xi: np.ndarray, norm_stabilization: float = 1.0
+) -> np.ndarray:
+    """``dx/dt (n, 7)`` of kinematic states ``x = [q_wxyz, T] (n, 7)`` under twists ``xi (n, 6)``.
+
+    The equations of ``KinematicAgent``, batched over agents::
+
+        dq/dt = 1/2 q (x) [0, omega] + lambda (1 - |q|^2) q
+        dT/dt = R(q / |q|) v
+
+    (Hamilton product; the second term, ``lambda = norm_stabilization``, makes ``|q| = 1``
+    attracting without changing ``R(q/|q|)``): ``dG/dt = G xi^`` of docs/conventions.md.
+    Unchecked fast path.
+    """
+    q = x[:, :4]
+    w, a, b, c = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    ox, oy, oz = xi[:, 0], xi[:, 1], xi[:, 2]
+    out = np.empty_like(x)
+    stabilise = norm_stabilization * (1.0 - np.einsum("ij,ij->i", q, q))
+    out[:, 0] = 0.5 * (-a * ox - b * oy - c * oz) + stabilise * w
+    out[:, 1] = 0.5 * (w * ox + b * oz - c * oy) + stabilise * a
+    out[:, 2] = 0.5 * (w * oy - a * oz + c * ox) + stabilise * b
+    out[:, 3] = 0.5 * (w * oz + a * oy - b * ox) + stabilise * c
+    R = poses_from_kinematic_state(x)[:, :9].reshape(-1, 3, 3)
+    out[:, 4:] = np.einsum("nij,nj->ni", R, xi[:, 3:])
+    return out
+
+
+def _check_initial_poses(initial_poses) -> np.ndarray:
+    G = check_poses(initial_poses, "initial_poses")
+    if G.ndim != 3 or G.shape[0] < 1:
+        raise ValueError(
+            f"initial_poses must be an (n, 4, 4) array of n >= 1 poses, got shape {G.shape}"
+        )
+    return G
+
+
+def _check_num_agents(num_agents) -> int:
+    if (
+        isinstance(num_agents, bool)
+        or not isinstance(num_agents, int | np.integer)
+        or num_agents < 1
+    ):
+        raise ValueError(f"num_agents must be a positive integer, got {num_agents!r}")
+    return int(num_agents)
+
+
+# -- leaf systems -----------------------------------------------------------------------------
+
+
+class KinematicSwarm(LeafSystem):
+    """Kinematics ``dG_i/dt = G_i xi_i^`` of all ``n`` agents in one block.
+
+    .. pydrake_system::
+
+        name: KinematicSwarm
+        input_ports:
+        - twists
+        output_ports:
+        - poses
+
+    Continuous state ``7 n``: per agent ``[q_wxyz, T]`` (``q`` the rotation ``R_WBi`` as a
+    quaternion, ``T = p_WoBio_W``), agent 0 first: the stacked states of ``n``
+    ``KinematicAgent`` blocks, with the same derivative (:func:`kinematic_state_derivative`,
+    including the norm-stabilisation term ``lambda (1 - |q|^2) q``).
+    Input ``twists`` (6 n): body twists ``[omega_i; v_i]`` (body frame, rad/s and m/s).
+    Output ``poses`` (12 n): ``[R_i.ravel(), T_i]`` with ``R_i = R(q_i/|q_i|)``; depends on the
+    state only (no direct feedthrough).
+
+    Args:
+        initial_poses: ``(n, 4, 4)`` poses ``G_i(0)`` in SE(3) (the default state).
+        norm_stabilization: ``lambda`` (1/s) >= 0, as in ``KinematicAgent``.
+    """
+
+    def __init__(self, *, initial_poses, norm_stabilization: float = 1.0):
+        super().__init__()
+        G0 = _check_initial_poses(initial_poses)
+        self.num_agents = n = G0.shape[0]
+        self._lambda = check_nonnegative(norm_stabilization, "norm_stabilization")
+        self.DeclareContinuousState(BasicVector(self._poses_to_state(G0)))
+        self._twists = self.DeclareVectorInputPort(name="twists", size=TWIST_SIZE * n)
+        self._poses = self.DeclareVectorOutputPort(
+            name="poses",
+            size=POSE_SIZE * n,
+            calc=self._CalcPoses,
+            prerequisites_of_calc={self.xc_ticket()},
+        )
+
+    def get_twists_input_port(self):
+        """The ``twists`` input port (6 n)."""
+        return self._twists
+
+    def get_poses_output_port(self):
+        """The ``poses`` output port (12 n)."""
+        return self._poses
+
+    @staticmethod
+    def _poses_to_state(G: np.ndarray) -> np.ndarray:
+        q = rotation_to_quaternion(G[:, :3, :3], check=False)
+        return np.concatenate([q, G[:, :3, 3]], axis=1).ravel()
+
+    def SetPoses(self, context, poses) -> None:
+        """Set the state of ``context`` to the poses ``(n, 4, 4)`` (checked: SE(3))."""
+        G = check_poses(poses, "poses")
+        if G.shape != (self.num_agents, 4, 4):
+            raise ValueError(
+                f"poses must have shape ({self.num_agents}, 4, 4) for this swarm, got {G.shape}"
+            )
+        context.SetContinuousState(self._poses_to_state(G))
+
+    def GetPoses(self, context) -> np.ndarray:
+        """The poses ``(n, 4, 4)`` in this system's ``context`` (rotations from ``q / |q|``)."""
+        x = context.get_continuous_state_vector().CopyToVector()
+        return unpack_poses(poses_from_kinematic_state(x.reshape(-1, STATE_SIZE)).ravel())
+
+    def _CalcPoses(self, context, output) -> None:
+        x = context.get_continuous_state_vector().CopyToVector()
+        output.SetFromVector(poses_from_kinematic_state(x.reshape(-1, STATE_SIZE)).ravel())
+
+    def DoCalcTimeDerivatives(self, context, derivatives) -> None:
+        x = context.get_continuous_state_vector().CopyToVector().reshape(-1, STATE_SIZE)
+        xi = self._twists.Eval(context).reshape(-1, TWIST_SIZE)
+        x_dot = kinematic_state_derivative(x, xi, self._lambda)
+        derivatives.get_mutable_vector().SetFromVector(x_dot.ravel())
+
+
+class SampledKinematicSwarm(LeafSystem):
+    """Exact sampled-data kinematics of all agents: ``G_i <- G_i exp(h xi_i^)`` every ``h``.
+
+    .. pydrake_system::
+
+        name: SampledKinematicSwarm
+        input_ports:
+        - twists
+        output_ports:
+        - poses
+
+    The ``n`` ``SampledKinematicAgent`` blocks in one: discrete state ``12 n`` (the pose bus
+    ``[R_i.ravel(), T_i]``), updated by a periodic discrete event at ``t_k = offset + k h``::
+
+        G_i[k + 1] = G_i[k] se3_exp(xi_i(t_k) h)
+
+    the exact solution of ``dG/dt = G xi^`` for twists held over ``[t_k, t_k + h)`` (the paper's
+    sampled experiments), with the rotation blocks projected back onto SO(3) (SVD polar
+    factor) at every update, as the per-agent block does. Output ``poses`` (12 n) is the state.
+
+    Args:
+        period: the sampling period ``h > 0`` (s).
+        initial_poses: ``(n, 4, 4)`` poses ``G_i[0]``.
+        offset: the first sample time (s), >= 0.
+    """
+
+    def __init__(self, *, period: float, initial_poses, offset: float = 0.0):
+        super().__init__()
+        self._period = check_positive(period, "period")
+        offset = check_nonnegative(offset, "offset")
+        G0 = _check_initial_poses(initial_poses)
+        self.num_agents = n = G0.shape[0]
+        self._state_index = self.DeclareDiscreteState(pack_poses(G0))
+        self._twists = self.DeclareVectorInputPort(name="twists", size=TWIST_SIZE * n)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=self._period, offset_sec=offset, update=self._Propagate
+        )
+        self._poses = self.DeclareStateOutputPort("poses", self._state_index)
+
+    @property
+    def period(self) -> float:
+        """The sample period ``h`` (s)."""
+        return self._period
+
+    def get_twists_input_port(self):
+        """The ``twists`` input port (6 n)."""
+        return self._twists
+
+    def get_poses_output_port(self):
+        """The ``poses`` output port (12 n)."""
+        return self._poses
+
+    def SetPoses(self, context, poses) -> None:
+        """Set the discrete state in this system's ``context`` to ``poses (n, 4, 4)``."""
+        G = check_poses(poses, "poses")
+        if G.shape != (self.num_agents, 4, 4):
+            raise ValueError(
+                f"poses must have shape ({self.num_agents}, 4, 4) for this swarm, got {G.shape}"
+            )
+        context.SetDiscreteState(int(self._state_index), pack_poses(G))
+
+    def GetPoses(self, context) -> np.ndarray:
+        """The poses ``(n, 4, 4)`` held in this system's ``context``."""
+        return unpack_poses(context.get_discrete_state(self._state_index).value(), self.num_agents)
+
+    def _Propagate(self, context, discrete_state) -> None:
+        n = self.num_agents
+        G = unpack_poses(context.get_discrete_state(self._state_index).value(), n)
+        xi = self._twists.Eval(context).reshape(n, TWIST_SIZE)
+        G_next = G @ se3_exp(xi * self._period)
+        G_next[:, :3, :3] = project_to_rotation(G_next[:, :3, :3])
+        discrete_state.set_value(int(self._state_index), pack_poses(G_next))
+
+
+class SwarmConsensusController(LeafSystem):
+    """All agents' kinematic consensus (or formation) laws in one block, O(|E|) per evaluation.
+
+    .. pydrake_system::
+
+        name: SwarmConsensusController
+        input_ports:
+        - poses
+        - adjacency
+        output_ports:
+        - twists
+
+    Inputs ``poses`` (12 n, possibly measured/noisy) and ``adjacency`` (n * n, ``A.ravel()``;
+    rows are receivers, docs/conventions.md). Output ``twists`` (6 n):
+    ``laws.evaluate_law(law, G, edges, G_star=formation)``, the twist ``[omega_i; v_i]`` of every
+    agent in its body frame. The :class:`~edges.EdgeList` of the current graph is a cache
+    entry (``edge_list``) whose only prerequisite is the ``adjacency`` input port: it is
+    re-derived only when the graph switches (counted in :attr:`num_edge_list_derivations`).
+
+    Args:
+        num_agents: n >= 1.
+        law: a ``laws.LawSpec`` (the scenario's ``law:`` block).
+        formation: optional ``(n, 4, 4)`` desired poses ``G_i*``; the law then drives the
+            formation coordinates ``G~_i = G_i G_i*^-1`` to consensus.
+    """
+
+    def __init__(self, *, num_agents, law, formation=None):
+        super().__init__()
+        self.num_agents = n = _check_num_agents(num_agents)
+        if not isinstance(law, laws.LawSpec):
+            raise ValueError(f"law must be a laws.LawSpec, got {type(law).__name__}: {law!r}")
+        self._law = dataclasses.replace(law).validate()
+        if formation is None:
+            self._G_star = None
+        else:
+            G_star = check_poses(formation, "formation")
+            if G_star.shape != (n, 4, 4):
+                raise ValueError(
+                    f"formation must have shape (num_agents, 4, 4) = ({n}, 4, 4) (one desired "
+                    f"pose per agent), got shape {G_star.shape}"
+                )
+            self._G_star = G_star.copy()
+            self._G_star.setflags(write=False)
+        self.num_edge_list_derivations = 0
+        self._poses = self.DeclareVectorInputPort(name="poses", size=POSE_SIZE * n)
+        self._adjacency = self.DeclareVectorInputPort(name="adjacency", size=n * n)
+        self._edge_list = self.DeclareCacheEntry(
+            description="edge list of the adjacency",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(EdgeList.from_adjacency(np.eye(n))),
+                calc=self._CalcEdgeList,
+            ),
+            prerequisites_of_calc={self._adjacency.ticket()},
+        )
+        self._twists = self.DeclareVectorOutputPort(
+            name="twists",
+            size=TWIST_SIZE * n,
+            calc=self._CalcTwists,
+            prerequisites_of_calc={self._poses.ticket(), self._edge_list.ticket()},
+        )
+
+    @property
+    def law(self) -> laws.LawSpec:
+        """A copy of the (validated) law."""
+        return dataclasses.replace(self._law)
+
+    @property
+    def formation(self) -> np.ndarray | None:
+        """The desired poses ``G_star (n, 4, 4)`` (read-only), or None."""
+        return self._G_star
+
+    def get_poses_input_port(self):
+        """The ``poses`` input port (12 n)."""
+        return self._poses
+
+    def get_adjacency_input_port(self):
+        """The ``adjacency`` input port (n * n)."""
+        return self._adjacency
+
+    def get_twists_output_port(self):
+        """The ``twists`` output port (6 n)."""
+        return self._twists
+
+    def _CalcEdgeList(self, context, value) -> None:
+        n = self.num_agents
+        a = as_float_array(self._adjacency.Eval(context), "adjacency input")
+        A = a.reshape(n, n)
+        if np.any(A < 0):
+            i, j = np.argwhere(A < 0)[0]
+            raise ValueError(
+                "adjacency input must have non-negative weights a_ij >= 0, but "
+                f"A[{i}, {j}] = {float(A[i, j])!r}"
+            )
+        self.num_edge_list_derivations += 1
+        value.set_value(EdgeList.from_adjacency(A, check=False))
+
+    def EvalEdgeList(self, context) -> EdgeList:
+        """The cached :class:`~edges.EdgeList` of the current ``adjacency`` input."""
+        return self._edge_list.Eval(context)
+
+    def _CalcTwists(self, context, output) -> None:
+        G = unpack_poses(self._poses.Eval(context), self.num_agents)
+        xi = laws.evaluate_law(self._law, G, self._edge_list.Eval(context), self._G_star)
+        output.SetFromVector(np.asarray(xi).ravel())
+
+
+# -- builders ---------------------------------------------------------------------------------
+
+
+def AddKinematicSwarm(
+    *, builder, initial_poses, norm_stabilization: float = 1.0, name: str = "kinematic_swarm"
+) -> KinematicSwarm:
+    """Add a :class:`KinematicSwarm` (ports ``twists`` 6n -> ``poses`` 12n) to ``builder``."""
+    system = builder.AddSystem(
+        KinematicSwarm(initial_poses=initial_poses, norm_stabilization=norm_stabilization)
+    )
+    system.set_name(name)
+    return system
+
+
+def AddSampledKinematicSwarm(
+    *, builder, period, initial_poses, offset: float = 0.0, name: str = "sampled_kinematic_swarm"
+) -> SampledKinematicSwarm:
+    """Add a :class:`SampledKinematicSwarm` (``twists`` 6n -> ``poses`` 12n) to ``builder``."""
+    system = builder.AddSystem(
+        SampledKinematicSwarm(period=period, initial_poses=initial_poses, offset=offset)
+    )
+    system.set_name(name)
+    return system
+
+
+def AddSwarmConsensusController(
+    *, builder, law, num_agents, formation=None, name: str = "swarm_controller"
+) -> SwarmConsensusController:
+    """Add a :class:`SwarmConsensusController` (``poses``, ``adjacency`` -> ``twists``)."""
+    system = builder.AddSystem(
+        SwarmConsensusController(num_agents=num_agents, law=law, formation=formation)
+    )
+    system.set_name(name)
+    return system
