@@ -1,0 +1,571 @@
+"""Kinematic consensus laws (9)-(14), the feedback-linearized law and the formation maps.
+
+Every law is a pure function of all agents' data at one instant and returns the body twists
+``xi (n, 6) = [omega_i; v_i]`` (docs/conventions.md: expressed in F_i, ``dG_i/dt = G_i xi_i^``).
+The graph ``A`` is a dense ``(n, n)`` adjacency matrix (rows are receivers, ``a_ij > 0`` iff
+agent i uses information from j, self-loops required) or an
+:class:`~drake_consensus.edges.EdgeList`.
+
+The laws (paper, Section 4):
+
+* (9)  ``xi_i = sum_j a_ij ((G_j - G_i) + (G_i^-1 - G_j^-1))``  -- :func:`first_law_absolute`
+* (10) ``xi_i = sum_j a_ij (G_ij - G_ij^-1)``, ``G_ij = G_i^-1 G_j`` -- :func:`first_law_relative`
+* (11) ``omega_i = sum_j a_ij (y_j - y_i)``, ``y_i = f(R_i)``   -- :func:`rotation_law_absolute`
+* (12) ``omega_i = sum_j a_ij y_ij``, ``y_ij = f(R_i^T R_j)``   -- :func:`rotation_law_relative`
+* (13) ``v_i = sum_j a_ij (T_j - T_i)`` (world differences used as a body velocity: the
+  paper's counterexample, Section 6.2)                         -- :func:`translation_law_absolute`
+* (14) ``v_i = sum_j a_ij T_ij = sum_j a_ij R_i^T (T_j - T_i)`` -- :func:`translation_law_relative`
+* the remark after Proposition 5: ``omega_i = L_{y_i}^-1 sum_j a_ij (y_j - y_i)``
+  -- :func:`feedback_linearized_rotation_law`.
+
+The 4x4 sums of (9) and (10) lie in se(3): their rotation blocks are ``(R_j - R_j^T) - (R_i -
+R_i^T)`` and ``R_ij - R_ij^T``, so their angular parts are the laws (11) and (12) with the
+``"sin"`` representation ``y = (R - R^T)^vee = 2 sin(theta) u`` (the proofs of Propositions 1
+and 2). Their translation parts are ``sum_j a_ij ((I + R_j^T) T_j - (I + R_i^T) T_i)`` and
+``sum_j a_ij (R_i^T + R_j^T)(T_j - T_i)``.
+
+Formation (Section 3.2): ``G~_i = G_i G_i*^-1`` (:func:`to_formation_coordinates`) obeys
+``dG~_i/dt = G~_i xi~_i`` with ``xi~_i = G_i* xi_i G_i*^-1``; consensus in the ``G~_i`` is the
+formation ``G_i^-1 G_j = G_i*^-1 G_j*``. A consensus law evaluated on the ``G~`` gives ``xi~``,
+mapped back by :func:`twist_from_formation_twist`.
+
+:class:`LawSpec` names a law (it is the scenario's ``law:`` block) and :func:`evaluate_law`
+is the single unchecked fast path used by the leaf systems.
+"""
+
+# No ``from __future__ import annotations``: pydrake's yaml_load_typed reads the dataclass field
+# types and does not resolve string annotations (it would treat ``"str"`` as a nested schema).
+import dataclasses
+
+import numpy as np
+
+from ._checks import (
+    as_float_array,
+    check_choice,
+    check_poses,
+    check_positive,
+    check_rotations,
+    check_trailing_shape,
+)
+from .edges import EdgeList
+from .lie import project_to_rotation, se3_inverse, vee
+from .representations import REPRESENTATIONS, Representation, get_representation
+
+__all__ = [
+    "LAW_KINDS",
+    "ROTATION_LAWS",
+    "TRANSLATION_LAWS",
+    "LawSpec",
+    "evaluate_law",
+    "feedback_linearized_rotation_law",
+    "first_law_absolute",
+    "first_law_relative",
+    "formation_twist_from_twist",
+    "from_formation_coordinates",
+    "rotation_law_absolute",
+    "rotation_law_relative",
+    "to_formation_coordinates",
+    "translation_law_absolute",
+    "translation_law_relative",
+    "twist_from_formation_twist",
+]
+
+LAW_KINDS = ("first_absolute", "first_relative", "second")
+"""``LawSpec.kind``: law (9), law (10), or the second laws (11)-(14) chosen part by part."""
+ROTATION_LAWS = ("absolute", "relative", "feedback_linearized", "none")
+"""``LawSpec.rotation`` for ``kind="second"``: (11), (12), feedback-linearized (11), omega = 0."""
+TRANSLATION_LAWS = ("absolute", "relative", "none")
+"""``LawSpec.translation`` for ``kind="second"``: (13), (14), v = 0."""
+
+_PROJECTION_TOLERANCE = 1e-9
+"""Measured rotations with ``max |R^T R - I| > this`` are projected to SO(3) (second laws)."""
+
+_EQUATION = {
+    "first_absolute": "(9)",
+    "first_relative": "(10)",
+    "absolute": "(11)",
+    "relative": "(12)",
+    "feedback_linearized": "(11) feedback-linearized",
+}
+_TRANSLATION_EQUATION = {"absolute": "(13)", "relative": "(14)"}
+
+
+# ----------------------------------------------------------------------------------------------
+# LawSpec
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass
+class LawSpec:
+    """Which kinematic law to use, with its gains (the scenario's ``law:`` block).
+
+    Loadable with ``pydrake.common.yaml.yaml_load_typed(schema=LawSpec, ...)``. The fields are
+    not checked on construction (yaml_load_typed sets them after constructing the defaults):
+    call :meth:`validate`.
+
+    Attributes:
+        kind: ``"first_absolute"`` (9), ``"first_relative"`` (10) or ``"second"`` (11)-(14).
+        rotation: for ``"second"``: ``"absolute"`` (11), ``"relative"`` (12),
+            ``"feedback_linearized"`` (the remark after Proposition 5) or ``"none"`` (omega = 0).
+        translation: for ``"second"``: ``"absolute"`` (13), ``"relative"`` (14) or ``"none"``.
+        representation: a ``representations.REPRESENTATIONS`` name, used by the second
+            rotation laws (the first laws always use ``(R - R^T)^vee``).
+        rotation_gain: positive factor on omega (1/s).
+        translation_gain: positive factor on v (1/s). Both gains multiply the consensus
+            twist of every kind; in formation mode they multiply the formation twist
+            ``xi~`` before it is mapped back, so that ``G~`` follows the gained consensus law.
+    """
+
+    kind: str = "first_absolute"
+    rotation: str = "relative"
+    translation: str = "relative"
+    representation: str = "axis_angle"
+    rotation_gain: float = 1.0
+    translation_gain: float = 1.0
+
+    def validate(self) -> "LawSpec":
+        """Raise ValueError naming the first bad field; return ``self``."""
+        check_choice(self.kind, LAW_KINDS, "LawSpec.kind")
+        check_choice(self.rotation, ROTATION_LAWS, "LawSpec.rotation")
+        check_choice(self.translation, TRANSLATION_LAWS, "LawSpec.translation")
+        try:
+            get_representation(self.representation)
+        except ValueError as error:
+            raise ValueError(f"LawSpec.representation: {error}") from None
+        check_positive(self.rotation_gain, "LawSpec.rotation_gain")
+        check_positive(self.translation_gain, "LawSpec.translation_gain")
+        return self
+
+    def describe(self) -> str:
+        """A short label: ``"law (9)"``, ``"laws (12)+(14), axis_angle"``, gains if not 1."""
+        if self.kind in ("first_absolute", "first_relative"):
+            text = f"law {_EQUATION[self.kind]}"
+        else:
+            parts = []
+            if self.rotation != "none":
+                parts.append(_EQUATION.get(self.rotation, repr(self.rotation)))
+            if self.translation != "none":
+                parts.append(_TRANSLATION_EQUATION.get(self.translation, repr(self.translation)))
+            if not parts:
+                text = "no law (zero twist)"
+            else:
+                text = ("laws " if len(parts) > 1 else "law ") + "+".join(parts)
+            if self.rotation != "none":
+                text += f", {self.representation}"
+        gains = []
+        if self.rotation_gain != 1.0:
+            gains.append(f"rotation gain {self.rotation_gain:g}")
+        if self.translation_gain != 1.0:
+            gains.append(f"translation gain {self.translation_gain:g}")
+        return ", ".join([text, *gains])
+
+
+# ----------------------------------------------------------------------------------------------
+# Small batched helpers (no np.cross: explicit components)
+# ----------------------------------------------------------------------------------------------
+
+
+def _transpose(R):
+    return np.swapaxes(R, -1, -2)
+
+
+def _matvec(R, p):
+    """``R @ p`` for batches ``(..., 3, 3)``, ``(..., 3)``."""
+    return (R @ p[..., None])[..., 0]
+
+
+def _tmatvec(R, p):
+    """``R^T @ p``."""
+    return (_transpose(R) @ p[..., None])[..., 0]
+
+
+def _cross(a, b):
+    """``a x b = hat(a) b`` for ``(..., 3)`` batches."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def _vee_skew2(M):
+    """``(M - M^T)^vee`` (= ``2 sin(theta) u`` for a rotation); ``vee`` takes the skew part."""
+    return 2.0 * vee(M)
+
+
+def _nearest_rotations(R):
+    """``R`` itself where ``max |R^T R - I| <= 1e-9``, else its projection to SO(3)."""
+    error = np.abs(_transpose(R) @ R - np.eye(3)).max(axis=(-1, -2))
+    bad = error > _PROJECTION_TOLERANCE
+    if np.any(bad):
+        R = R.copy()
+        R[bad] = project_to_rotation(R[bad])
+    return R
+
+
+def _representation_vectors(rep: Representation, R):
+    """``y = f(R)`` of exact rotations; ``"sin"`` is ``(R - R^T)^vee`` by definition (fast path)."""
+    if rep is REPRESENTATIONS["sin"]:
+        return _vee_skew2(R)
+    return rep.from_rotation(R, check=False)
+
+
+def _from_formation_twist(omega_t, v_t, R_star, T_star):
+    """``xi = G*^-1 xi~ G*``: ``omega = R*^T omega~``, ``v = R*^T (omega~ x T* + v~)``."""
+    return np.concatenate(
+        [_tmatvec(R_star, omega_t), _tmatvec(R_star, _cross(omega_t, T_star) + v_t)], axis=-1
+    )
+
+
+def _to_formation_twist(omega, v, R_star, T_star):
+    """``xi~ = G* xi G*^-1``: ``omega~ = R* omega``, ``v~ = R* v - omega~ x T*``."""
+    omega_t = _matvec(R_star, omega)
+    return np.concatenate([omega_t, _matvec(R_star, v) - _cross(omega_t, T_star)], axis=-1)
+
+
+# ----------------------------------------------------------------------------------------------
+# The kernel: all laws over an edge list, touching only the agents in it
+# ----------------------------------------------------------------------------------------------
+
+
+def _law_twists(
+    kind: str,
+    rotation: str,
+    translation: str,
+    rep: Representation | None,
+    R,
+    T,
+    edges: EdgeList,
+    G_star=None,
+    rotation_gain: float = 1.0,
+    translation_gain: float = 1.0,
+) -> np.ndarray:
+    """Twists ``(n, 6)`` of a law; rows of non-receivers are zero. No validation.
+
+    Gains scale the consensus twist (``xi~`` in formation mode, before it is mapped back).
+    """
+    n = edges.num_agents
+    if edges.num_edges == 0:
+        return np.zeros((n, 6))
+    agents = edges.agents()
+    r = np.searchsorted(agents, edges.receivers)  # positions of receivers in `agents`
+    s = np.searchsorted(agents, edges.senders)
+    R_c = R[agents]
+    T_c = T[agents]
+    if G_star is not None:
+        G_star = np.asarray(G_star, dtype=float)
+        Rs = G_star[agents, :3, :3]
+        Ts = G_star[agents, :3, 3]
+        # G~ = G G*^-1 = [[R R*^T, T - R R*^T T*], [0, 1]]
+        R_c = R_c @ _transpose(Rs)
+        T_c = T_c - _matvec(R_c, Ts)
+
+    values = np.zeros((edges.num_edges, 6))
+    y_c = None
+    if kind == "first_absolute":
+        # G - G^-1 per agent: rotation block R - R^T, translation T + R^T T
+        phi_rotation = _vee_skew2(R_c)
+        values[:, :3] = phi_rotation[s] - phi_rotation[r]
+        phi_translation = T_c + _tmatvec(R_c, T_c)
+        values[:, 3:] = phi_translation[s] - phi_translation[r]
+    elif kind == "first_relative":
+        R_i, R_j = R_c[r], R_c[s]
+        dT = T_c[s] - T_c[r]
+        # G_ij - G_ij^-1 with G_ij^-1 := G_j^-1 G_i
+        values[:, :3] = _vee_skew2(_transpose(R_i) @ R_j)
+        values[:, 3:] = _tmatvec(R_i, dT) + _tmatvec(R_j, dT)
+    elif kind == "second":
+        if rotation != "none" or translation == "relative":
+            R_c = _nearest_rotations(R_c)
+        if rotation in ("absolute", "feedback_linearized"):
+            y_c = _representation_vectors(rep, R_c)
+            values[:, :3] = y_c[s] - y_c[r]
+        elif rotation == "relative":
+            values[:, :3] = _representation_vectors(rep, _transpose(R_c[r]) @ R_c[s])
+        elif rotation != "none":
+            check_choice(rotation, ROTATION_LAWS, "LawSpec.rotation")
+        if translation == "absolute":
+            values[:, 3:] = T_c[s] - T_c[r]
+        elif translation == "relative":
+            values[:, 3:] = _tmatvec(R_c[r], T_c[s] - T_c[r])
+        elif translation != "none":
+            check_choice(translation, TRANSLATION_LAWS, "LawSpec.translation")
+    else:
+        check_choice(kind, LAW_KINDS, "LawSpec.kind")
+
+    xi = edges.weighted_sum(values)
+
+    receivers = None
+    if rotation == "feedback_linearized" and kind == "second":
+        receivers, first = _unique_receivers(edges)
+        y_i = y_c[r[first]]
+        try:
+            L = rep.jacobian(y_i)
+        except ValueError as error:
+            radius = np.linalg.norm(y_i, axis=-1)
+            k = int(np.argmax(radius))
+            where = " (in formation coordinates G~ = G G*^-1)" if G_star is not None else ""
+            raise ValueError(
+                f"feedback-linearized law: agent {int(receivers[k])} has |y_i| = "
+                f"{radius[k]:.6g}{where}, outside the open image ball of the {rep.name!r} "
+                f"representation, where L_y is not invertible: {error}"
+            ) from None
+        xi[receivers, :3] = np.linalg.solve(L, xi[receivers, :3, None])[..., 0]
+    if rotation_gain != 1.0:
+        xi[:, :3] *= rotation_gain
+    if translation_gain != 1.0:
+        xi[:, 3:] *= translation_gain
+    if G_star is not None:
+        if receivers is None:
+            receivers, first = _unique_receivers(edges)
+        k = r[first]
+        xi[receivers] = _from_formation_twist(xi[receivers, :3], xi[receivers, 3:], Rs[k], Ts[k])
+    return xi
+
+
+def _unique_receivers(edges: EdgeList):
+    """Agents with at least one edge (sorted) and the index of their first edge."""
+    rec = edges.receivers
+    first = np.flatnonzero(np.concatenate([[True], rec[1:] != rec[:-1]]))
+    return rec[first], first
+
+
+def evaluate_law(spec: LawSpec, G, edges: EdgeList, G_star=None) -> np.ndarray:
+    """Twists ``(n, 6)`` of the law ``spec`` at poses ``G (n, 4, 4)`` over ``edges``.
+
+    The unchecked fast path of the leaf systems: ``spec`` is not validated (call
+    :meth:`LawSpec.validate` once, when building) except that unknown names raise. Only the
+    agents that appear in ``edges`` are read, so an EdgeList restricted to one receiver
+    (``EdgeList.from_adjacency(A, receivers=[i])``) costs O(deg_i); rows of agents without
+    edges are zero.
+
+    ``G`` may hold measured, noisy matrices that are not in SE(3): laws (9), (10) use them as
+    they are (with ``G^-1 := [[R^T, -R^T T], [0, 1]]``) and return the skew part of the rotation
+    block; the second laws first project rotations that are not rotations to 1e-9.
+
+    With ``G_star (n, 4, 4)`` (the desired poses G_i*), the law is evaluated on the formation
+    coordinates ``G~_i = G_i G_i*^-1``, its gains applied to ``xi~`` and the result mapped back
+    with ``xi_i = G_i*^-1 xi~_i G_i*``.
+    """
+    if not isinstance(edges, EdgeList):
+        edges = EdgeList.from_adjacency(edges, check=False)
+    G = np.asarray(G, dtype=float)
+    rep = get_representation(spec.representation) if spec.kind == "second" else None
+    return _law_twists(
+        spec.kind,
+        spec.rotation,
+        spec.translation,
+        rep,
+        G[:, :3, :3],
+        G[:, :3, 3],
+        edges,
+        G_star,
+        float(spec.rotation_gain),
+        float(spec.translation_gain),
+    )
+
+
+# ----------------------------------------------------------------------------------------------
+# Public (checked) laws
+# ----------------------------------------------------------------------------------------------
+
+
+def _check_adjacency(A) -> np.ndarray:
+    try:
+        from .graphs import check_adjacency
+    except ImportError:  # pragma: no cover - graphs.py not available
+        return _fallback_check_adjacency(A)
+    return check_adjacency(A)
+
+
+def _fallback_check_adjacency(A, name: str = "A") -> np.ndarray:
+    """The checks of ``graphs.check_adjacency``: square, finite, a_ij >= 0, a_ii > 0."""
+    A = as_float_array(A, name)
+    if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
+        raise ValueError(f"{name} must be a square (n, n) adjacency matrix, got shape {A.shape}")
+    if np.any(A < 0):
+        i, j = np.argwhere(A < 0)[0]
+        raise ValueError(
+            f"{name} must have non-negative weights a_ij >= 0, but {name}[{i}, {j}] = {A[i, j]!r}"
+        )
+    diagonal = np.diagonal(A)
+    if np.any(diagonal <= 0):
+        i = int(np.flatnonzero(diagonal <= 0)[0])
+        raise ValueError(
+            f"{name} must have self-loops a_ii > 0 (the paper assumes i in N_i), but "
+            f"{name}[{i}, {i}] = {A[i, i]!r}"
+        )
+    return A
+
+
+def _edges_for(A, num_agents: int, what: str, check: bool) -> EdgeList:
+    """An EdgeList of ``A`` (dense or EdgeList) for ``num_agents`` agents."""
+    if isinstance(A, EdgeList):
+        if A.num_agents != num_agents:
+            raise ValueError(
+                f"A is an EdgeList of {A.num_agents} agents, but {what} holds {num_agents} agents"
+            )
+        return A
+    if check:
+        A = _check_adjacency(A)
+        if A.shape[0] != num_agents:
+            raise ValueError(
+                f"A has shape {A.shape}, but {what} holds {num_agents} agents: expected "
+                f"({num_agents}, {num_agents})"
+            )
+    return EdgeList.from_adjacency(A, check=False)
+
+
+def _poses(G, check: bool, name: str = "G") -> np.ndarray:
+    if not check:
+        return np.asarray(G, dtype=float)
+    G = check_poses(G, name)
+    if G.ndim != 3:
+        raise ValueError(f"{name} must be a stack of poses of shape (n, 4, 4), got {G.shape}")
+    return G
+
+
+def _rotations(R, check: bool, name: str = "R") -> np.ndarray:
+    if not check:
+        return np.asarray(R, dtype=float)
+    R = check_rotations(R, name)
+    if R.ndim != 3:
+        raise ValueError(f"{name} must be a stack of rotations of shape (n, 3, 3), got {R.shape}")
+    return R
+
+
+def _pose_law(kind, rotation, translation, G, A, check):
+    G = _poses(G, check)
+    edges = _edges_for(A, G.shape[0], f"G (shape {G.shape})", check)
+    return _law_twists(kind, rotation, translation, None, G[:, :3, :3], G[:, :3, 3], edges)
+
+
+def _rotation_law(rotation, R, A, representation, check):
+    rep = get_representation(representation)
+    R = _rotations(R, check)
+    edges = _edges_for(A, R.shape[0], f"R (shape {R.shape})", check)
+    return _law_twists("second", rotation, "none", rep, R, np.zeros((R.shape[0], 3)), edges)
+
+
+def first_law_absolute(G, A, *, check: bool = True) -> np.ndarray:
+    """Law (9): ``xi_i = sum_j a_ij ((G_j - G_i) + (G_i^-1 - G_j^-1))``, twists ``(n, 6)``.
+
+    ``omega_i = sum_j a_ij (y_j - y_i)`` with ``y = (R - R^T)^vee`` and
+    ``v_i = sum_j a_ij ((I + R_j^T) T_j - (I + R_i^T) T_i)``.
+    ``G``: poses ``(n, 4, 4)``; ``A``: ``(n, n)`` adjacency or EdgeList.
+    """
+    return _pose_law("first_absolute", "none", "none", G, A, check)
+
+
+def first_law_relative(G, A, *, check: bool = True) -> np.ndarray:
+    """Law (10): ``xi_i = sum_j a_ij (G_ij - G_ij^-1)``, ``G_ij = G_i^-1 G_j``; twists ``(n, 6)``.
+
+    ``omega_i = sum_j a_ij (R_ij - R_ij^T)^vee`` and
+    ``v_i = sum_j a_ij (R_i^T + R_j^T)(T_j - T_i)``. Uses relative poses only.
+    """
+    return _pose_law("first_relative", "none", "none", G, A, check)
+
+
+def rotation_law_absolute(R, A, representation="axis_angle", *, check: bool = True) -> np.ndarray:
+    """Law (11): ``omega_i = sum_j a_ij (y_j - y_i)``, ``y_i = f(R_i)``; ``v_i = 0``. ``(n, 6)``.
+
+    ``R``: absolute rotations ``R_i = R_WBi`` ``(n, 3, 3)``; ``representation``: a
+    ``REPRESENTATIONS`` name or a Representation.
+    """
+    return _rotation_law("absolute", R, A, representation, check)
+
+
+def rotation_law_relative(R, A, representation="axis_angle", *, check: bool = True) -> np.ndarray:
+    """Law (12): ``omega_i = sum_j a_ij f(R_i^T R_j)``; ``v_i = 0``. Twists ``(n, 6)``."""
+    return _rotation_law("relative", R, A, representation, check)
+
+
+def feedback_linearized_rotation_law(
+    R, A, representation="axis_angle", *, check: bool = True
+) -> np.ndarray:
+    """``omega_i = L_{y_i}^-1 sum_j a_ij (y_j - y_i)`` (remark after Proposition 5); ``v_i = 0``.
+
+    ``L_y`` is ``Representation.jacobian`` (``dy/dt = L_y omega``), so the closed loop is
+    ``dy_i/dt = sum_j a_ij (y_j - y_i)``. Raises ValueError naming the agent whose ``y_i`` lies
+    outside the open image ball, where ``L_y`` is not invertible.
+    """
+    return _rotation_law("feedback_linearized", R, A, representation, check)
+
+
+def translation_law_absolute(G, A, *, check: bool = True) -> np.ndarray:
+    """Law (13): ``v_i = sum_j a_ij (T_j - T_i)`` (world-frame differences used as the body
+    velocity; the paper's counterexample shows it need not converge); ``omega_i = 0``.
+    """
+    return _pose_law("second", "none", "absolute", G, A, check)
+
+
+def translation_law_relative(G, A, *, check: bool = True) -> np.ndarray:
+    """Law (14): ``v_i = sum_j a_ij T_ij = sum_j a_ij R_i^T (T_j - T_i)``; ``omega_i = 0``.
+
+    The closed loop is ``dT/dt = -(L kron I) T`` whatever the rotations.
+    """
+    return _pose_law("second", "none", "relative", G, A, check)
+
+
+# ----------------------------------------------------------------------------------------------
+# Formation maps
+# ----------------------------------------------------------------------------------------------
+
+
+def _pose_pair(G, G_star, name: str, check: bool):
+    if check:
+        G = check_poses(G, name)
+        G_star = check_poses(G_star, "G_star")
+    else:
+        G, G_star = np.asarray(G, dtype=float), np.asarray(G_star, dtype=float)
+    if G.shape != G_star.shape:
+        raise ValueError(
+            f"{name} and G_star must have the same shape (one desired pose per agent), got "
+            f"{G.shape} and {G_star.shape}"
+        )
+    return G, G_star
+
+
+def to_formation_coordinates(G, G_star, *, check: bool = True) -> np.ndarray:
+    """Formation coordinates ``G~_i = G_i G_i*^-1`` of poses ``G`` and desired poses ``G_star``."""
+    G, G_star = _pose_pair(G, G_star, "G", check)
+    return G @ se3_inverse(G_star, check=False)
+
+
+def from_formation_coordinates(G_tilde, G_star, *, check: bool = True) -> np.ndarray:
+    """Poses ``G_i = G~_i G_i*`` from formation coordinates ``G~`` (the inverse map)."""
+    G_tilde, G_star = _pose_pair(G_tilde, G_star, "G_tilde", check)
+    return G_tilde @ G_star
+
+
+def _twist_pair(xi, G_star, name: str, check: bool):
+    if check:
+        xi = as_float_array(xi, name)
+        check_trailing_shape(xi, (6,), name)
+        G_star = check_poses(G_star, "G_star")
+        if xi.shape[:-1] != G_star.shape[:-2]:
+            raise ValueError(
+                f"{name} (shape {xi.shape}) and G_star (shape {G_star.shape}) must have the same "
+                "leading (agent) shape"
+            )
+    else:
+        xi, G_star = np.asarray(xi, dtype=float), np.asarray(G_star, dtype=float)
+    return xi, G_star[..., :3, :3], G_star[..., :3, 3]
+
+
+def twist_from_formation_twist(xi_tilde, G_star, *, check: bool = True) -> np.ndarray:
+    """Body twists ``xi_i = G_i*^-1 xi~_i G_i*`` from formation twists ``xi~ (..., 6)``.
+
+    As 6-vectors: ``omega = R*^T omega~`` and ``v = R*^T (hat(omega~) T* + v~)``.
+    """
+    xi_tilde, Rs, Ts = _twist_pair(xi_tilde, G_star, "xi_tilde", check)
+    return _from_formation_twist(xi_tilde[..., :3], xi_tilde[..., 3:], Rs, Ts)
+
+
+def formation_twist_from_twist(xi, G_star, *, check: bool = True) -> np.ndarray:
+    """Formation twists ``xi~_i = G_i* xi_i G_i*^-1`` of body twists ``xi (..., 6)``.
+
+    As 6-vectors: ``omega~ = R* omega`` and ``v~ = R* v - hat(omega~) T*``.
+    """
+    xi, Rs, Ts = _twist_pair(xi, G_star, "xi", check)
+    return _to_formation_twist(xi[..., :3], xi[..., 3:], Rs, Ts)
