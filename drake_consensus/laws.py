@@ -15,14 +15,14 @@ The laws (paper, Section 4):
 * (13) ``v_i = sum_j a_ij (T_j - T_i)`` (world differences used as a body velocity: the
   paper's counterexample, Section 6.2)                         -- :func:`translation_law_absolute`
 * (14) ``v_i = sum_j a_ij T_ij = sum_j a_ij R_i^T (T_j - T_i)`` -- :func:`translation_law_relative`
-* the remark after Proposition 5: ``omega_i = L_{y_i}^-1 sum_j a_ij (y_j - y_i)``
-  -- :func:`feedback_linearized_rotation_law`.
+* feedback linearization (the remark after the convergence proof for (11), Section 6.1):
+  ``omega_i = L_{y_i}^-1 sum_j a_ij (y_j - y_i)`` -- :func:`feedback_linearized_rotation_law`.
 
 The 4x4 sums of (9) and (10) lie in se(3): their rotation blocks are ``(R_j - R_j^T) - (R_i -
 R_i^T)`` and ``R_ij - R_ij^T``, so their angular parts are the laws (11) and (12) with the
-``"sin"`` representation ``y = (R - R^T)^vee = 2 sin(theta) u`` (the proofs of Propositions 1
-and 2). Their translation parts are ``sum_j a_ij ((I + R_j^T) T_j - (I + R_i^T) T_i)`` and
-``sum_j a_ij (R_i^T + R_j^T)(T_j - T_i)``.
+``"sin"`` representation ``y = (R - R^T)^vee = 2 sin(theta) u`` (the proofs of the results
+for the first laws, Section 5). Their translation parts are
+``sum_j a_ij ((I + R_j^T) T_j - (I + R_i^T) T_i)`` and ``sum_j a_ij (R_i^T + R_j^T)(T_j - T_i)``.
 
 Formation (Section 3.2): ``G~_i = G_i G_i*^-1`` (:func:`to_formation_coordinates`) obeys
 ``dG~_i/dt = G~_i xi~_i`` with ``xi~_i = G_i* xi_i G_i*^-1``; consensus in the ``G~_i`` is the
@@ -106,7 +106,7 @@ class LawSpec:
     Attributes:
         kind: ``"first_absolute"`` (9), ``"first_relative"`` (10) or ``"second"`` (11)-(14).
         rotation: for ``"second"``: ``"absolute"`` (11), ``"relative"`` (12),
-            ``"feedback_linearized"`` (the remark after Proposition 5) or ``"none"`` (omega = 0).
+            ``"feedback_linearized"`` (remark in Section 6.1) or ``"none"`` (omega = 0).
         translation: for ``"second"``: ``"absolute"`` (13), ``"relative"`` (14) or ``"none"``.
         representation: a ``representations.REPRESENTATIONS`` name, used by the second
             rotation laws (the first laws always use ``(R - R^T)^vee``).
@@ -483,7 +483,7 @@ def rotation_law_relative(R, A, representation="axis_angle", *, check: bool = Tr
 def feedback_linearized_rotation_law(
     R, A, representation="axis_angle", *, check: bool = True
 ) -> np.ndarray:
-    """``omega_i = L_{y_i}^-1 sum_j a_ij (y_j - y_i)`` (remark after Proposition 5); ``v_i = 0``.
+    """``omega_i = L_{y_i}^-1 sum_j a_ij (y_j - y_i)`` (remark in Section 6.1); ``v_i = 0``.
 
     ``L_y`` is ``Representation.jacobian`` (``dy/dt = L_y omega``), so the closed loop is
     ``dy_i/dt = sum_j a_ij (y_j - y_i)``. Raises ValueError naming the agent whose ``y_i`` lies

@@ -213,7 +213,7 @@ def test_translation_laws_match_loop(case):
 
 @pytest.mark.parametrize("case", CASES, ids=CASE_IDS)
 def test_rotational_part_of_first_laws_is_the_sin_law(case):
-    """Proofs of Propositions 1 and 2: omega of (9)/(10) is law (11)/(12) with (R - R^T)^vee."""
+    """Section 5 proofs: omega of (9)/(10) is law (11)/(12) with y = (R - R^T)^vee."""
     G, A, _ = make_case(case)
     R = G[:, :3, :3]
     np.testing.assert_allclose(
