@@ -1,0 +1,141 @@
+"""A rigid body in space driven by a body-frame wrench: the agent of the dynamic level (16)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from .._checks import as_float_array, check_nonnegative, check_poses, check_shape
+from ..dynamic_laws import _cross, check_inertia, check_masses
+from ..lie import make_pose, quaternion_multiply, quaternion_to_rotation, rotation_to_quaternion
+
+__all__ = ["RigidBodyAgent"]
+
+
+class RigidBodyAgent(LeafSystem):
+    """Rigid body with the dynamics (16), continuous state ``[q_wxyz, omega_B, T_W, v_B]`` (13).
+
+    .. pydrake_system::
+
+        name: RigidBodyAgent
+        input_ports:
+        - wrench
+        output_ports:
+        - pose
+        - velocity
+
+    Equations (body frame B, world frame W, docs/conventions.md)::
+
+        dq/dt     = q (x) [0; omega] / 2 + lambda (1 - |q|^2) q    (dR/dt = R omega^)
+        J domega/dt = -omega x J omega + tau
+        dT/dt     = R v
+        dv/dt     = f / m - omega x v
+
+    ``wrench`` is ``[tau; f]`` (N m, N) expressed in B; ``pose`` is ``[R.ravel(), T]`` (12, the
+    layout of ``layout.pack_poses``) with ``R = R_WB`` computed from the *normalized*
+    quaternion; ``velocity`` is ``[omega; v]`` (6) in B (rad/s, m/s). ``(x)`` is the Hamilton
+    product. The term with ``lambda = norm_stabilization`` is the same constraint stabilisation
+    as in :class:`~drake_consensus.systems.KinematicAgent`: it damps the drift of ``|q|``
+    without changing ``q / |q|`` (it is parallel to q), so the rotation trajectory is exactly
+    that of (16). Outputs depend on the state only (no direct feedthrough).
+
+    Args:
+        inertia: ``J (3, 3)`` about the centre of mass in B, symmetric positive definite.
+        mass: ``m > 0`` (kg).
+        initial_pose: ``G(0) (4, 4)`` in SE(3).
+        initial_velocity: ``[omega(0); v(0)] (6,)`` in B.
+        norm_stabilization: ``lambda`` (1/s), non-negative; 0 disables the term.
+    """
+
+    def __init__(
+        self,
+        *,
+        inertia,
+        mass,
+        initial_pose=None,
+        initial_velocity=None,
+        norm_stabilization: float = 1.0,
+    ):
+        super().__init__()
+        self._lambda = check_nonnegative(norm_stabilization, "norm_stabilization")
+        self._J = check_inertia(inertia, 1)[0].copy()
+        self._J_inv = np.linalg.inv(self._J)
+        self._m = float(check_masses(mass, 1)[0])
+        G0 = np.eye(4) if initial_pose is None else check_poses(initial_pose, "initial_pose")
+        check_shape(G0, (4, 4), "initial_pose")
+        xi0 = np.zeros(6) if initial_velocity is None else initial_velocity
+        xi0 = as_float_array(xi0, "initial_velocity")
+        check_shape(xi0, (6,), "initial_velocity")
+        x0 = np.concatenate([rotation_to_quaternion(G0[:3, :3]), xi0[:3], G0[:3, 3], xi0[3:]])
+        self.DeclareContinuousState(BasicVector(x0))
+        self._wrench = self.DeclareVectorInputPort("wrench", 6)
+        state = {self.xc_ticket()}
+        self._pose = self.DeclareVectorOutputPort(
+            "pose", 12, self._CalcPose, prerequisites_of_calc=state
+        )
+        self._velocity = self.DeclareVectorOutputPort(
+            "velocity", 6, self._CalcVelocity, prerequisites_of_calc=state
+        )
+
+    def get_wrench_input_port(self):
+        """The ``wrench`` input port (6)."""
+        return self._wrench
+
+    def get_pose_output_port(self):
+        """The ``pose`` output port (12)."""
+        return self._pose
+
+    def get_velocity_output_port(self):
+        """The ``velocity`` output port (6)."""
+        return self._velocity
+
+    @property
+    def inertia(self) -> np.ndarray:
+        return self._J.copy()
+
+    @property
+    def mass(self) -> float:
+        return self._m
+
+    def SetPoseAndVelocity(self, context, pose, velocity) -> None:
+        """Write ``G (4, 4)`` and ``[omega; v] (6,)`` into this system's ``context``."""
+        G = check_poses(pose, "pose")
+        check_shape(G, (4, 4), "pose")
+        xi = as_float_array(velocity, "velocity")
+        check_shape(xi, (6,), "velocity")
+        x = np.concatenate([rotation_to_quaternion(G[:3, :3]), xi[:3], G[:3, 3], xi[3:]])
+        context.SetContinuousState(x)
+
+    def GetPose(self, context) -> np.ndarray:
+        """The pose ``G (4, 4)`` in this system's ``context`` (rotation from ``q / |q|``)."""
+        x = context.get_continuous_state_vector().CopyToVector()
+        return make_pose(quaternion_to_rotation(x[:4]), x[7:10])
+
+    def GetVelocity(self, context) -> np.ndarray:
+        """The body velocity ``[omega; v] (6,)`` in this system's ``context``."""
+        x = context.get_continuous_state_vector().CopyToVector()
+        return np.concatenate([x[4:7], x[10:13]])
+
+    def _CalcPose(self, context, output):
+        x = context.get_continuous_state_vector().CopyToVector()
+        R = quaternion_to_rotation(x[:4])
+        output.SetFromVector(np.concatenate([R.ravel(), x[7:10]]))
+
+    def _CalcVelocity(self, context, output):
+        x = context.get_continuous_state_vector().CopyToVector()
+        output.SetFromVector(np.concatenate([x[4:7], x[10:13]]))
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        x = context.get_continuous_state_vector().CopyToVector()
+        q, omega, v = x[:4], x[4:7], x[10:13]
+        wrench = self._wrench.Eval(context)
+        tau, f = wrench[:3], wrench[3:]
+        q_dot = 0.5 * quaternion_multiply(q, np.array([0.0, omega[0], omega[1], omega[2]]))
+        q_dot += self._lambda * (1.0 - q @ q) * q
+        omega_dot = self._J_inv @ (tau - _cross(omega, self._J @ omega))
+        R = quaternion_to_rotation(q)
+        T_dot = R @ v
+        v_dot = f / self._m - _cross(omega, v)
+        derivatives.get_mutable_vector().SetFromVector(
+            np.concatenate([q_dot, omega_dot, T_dot, v_dot])
+        )
