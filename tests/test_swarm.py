@@ -150,7 +150,7 @@ def _build(form, G0, schedule, law, formation=None, log_period=0.05):
     return builder.Build(), logger, (controller if form == "swarm" else None)
 
 
-def _simulate(diagram, logger, horizon, accuracy=1e-9):
+def _simulate(diagram, logger, horizon, accuracy):
     simulator = Simulator(diagram)
     ApplySimulatorConfig(
         SimulatorConfig(integration_scheme="runge_kutta3", accuracy=accuracy, max_step_size=0.1),
@@ -164,15 +164,17 @@ def _simulate(diagram, logger, horizon, accuracy=1e-9):
 @pytest.mark.parametrize("name", ["(9)", "(10)", "(11)+(14) modified_rodrigues"])
 def test_per_agent_and_swarm_diagrams_agree_under_switching(name):
     rng = np.random.default_rng(4)
-    n, horizon = 4, 2.0
+    n, horizon = 4, 1.5
     G0 = _poses(n, rng, max_angle=np.pi / 2)
     G_star = _poses(n, rng, max_angle=0.5) if name == "(10)" else None
     schedule = graphs.random_switching_schedule(n, rng, period=0.25, horizon=horizon)
     runs = {}
     for form in ("per_agent", "swarm"):
         diagram, logger, _ = _build(form, G0, schedule, LAWS[name], G_star)
-        runs[form] = _simulate(diagram, logger, horizon)
+        runs[form] = _simulate(diagram, logger, horizon, accuracy=1e-8)
     (t_a, X_a, _), (t_s, X_s, _) = runs["per_agent"], runs["swarm"]
+    # The same ODE on the same state vector: the integrator takes the same steps.
+    assert runs["per_agent"][2].get_num_steps_taken() == runs["swarm"][2].get_num_steps_taken()
     np.testing.assert_array_equal(t_a, t_s)
     assert np.abs(X_a - X_s).max() <= 1e-9
     assert np.abs(X_s[:, -1] - X_s[:, 0]).max() > 1e-2  # the agents did move
@@ -267,3 +269,47 @@ def test_bad_input_raises():
     dut.GetInputPort("adjacency").FixValue(context, A.ravel())
     with pytest.raises(ValueError, match="adjacency input must be finite"):
         dut.GetOutputPort("twists").Eval(context)
+
+
+MEASUREMENTS = {
+    "continuous": {},
+    "sampled": dict(sampling_period=0.1),
+    "sampled_additive_noise": dict(sampling_period=0.1, noise="additive"),
+    "exact_sampled": dict(sampling_period=0.1, exact_sampled_agents=True),
+    "exact_sampled_noise": dict(
+        sampling_period=0.1, noise="on_manifold", exact_sampled_agents=True
+    ),
+}
+
+
+def _scenario_logs(scenario, build):
+    from drake_consensus.scenario import realize
+
+    scenario.validate()
+    built = build(scenario, realize(scenario, warn=False))
+    simulator = Simulator(built.diagram)
+    ApplySimulatorConfig(scenario.integrator.to_simulator_config(), simulator)
+    simulator.AdvanceTo(scenario.horizon + 1e-9)
+    context = simulator.get_context()
+    return {key: sink.FindLog(context).data().copy() for key, sink in built.loggers.items()}
+
+
+@pytest.mark.parametrize("measurement", list(MEASUREMENTS))
+def test_scenario_forms_agree(measurement):
+    """Same scenario, same numbers: every logged signal of the two forms agrees to 1e-9."""
+    from drake_consensus import builders
+    from drake_consensus.scenario import Scenario
+    from drake_consensus.systems.swarm import build_swarm_diagram
+
+    scenario = Scenario(horizon=2.0, seed=11)
+    scenario.graph.kind = "switching_random"
+    scenario.formation.kind = "random"
+    scenario.law = LAWS["(10)"] if "noise" in measurement else LAWS["(9)"]
+    for key, value in MEASUREMENTS[measurement].items():
+        setattr(scenario.measurement, key, value)
+    per_agent = _scenario_logs(scenario, builders._build_kinematic_per_agent)
+    swarm = _scenario_logs(scenario, build_swarm_diagram)
+    assert per_agent.keys() == swarm.keys()
+    for key in per_agent:
+        assert per_agent[key].shape == swarm[key].shape, key
+        assert np.abs(per_agent[key] - swarm[key]).max() <= 1e-9, key
