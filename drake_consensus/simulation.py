@@ -1,0 +1,150 @@
+"""Run a scenario: build its diagram, integrate it with Drake's Simulator, copy the logs out.
+
+``simulate(scenario)`` validates the scenario first (so no bad input reaches a pydrake call that
+would end the process), applies the scenario's :class:`~drake_consensus.scenario.Integrator`
+through ``ApplySimulatorConfig`` and advances to slightly past the horizon, so that the periodic
+log sample at the horizon itself is recorded (``k * log_period`` may exceed the horizon by a
+rounding error; drake_cookbook §4). Samples past the horizon are dropped.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import time
+
+import numpy as np
+
+from ._checks import check_positive
+from .builders import BuiltDiagram, build_diagram
+from .layout import unpack_poses
+from .results import SimulationResult
+from .scenario import Scenario, dump_scenario, load_scenario
+
+__all__ = ["make_simulator", "simulate"]
+
+HORIZON_SLACK = 1e-9
+"""Relative slack past the horizon (a log sample at ``horizon (1 + slack)`` still counts)."""
+
+
+def make_simulator(built: BuiltDiagram, scenario: Scenario | None = None):
+    """A ``Simulator`` of ``built.diagram`` configured with the scenario's integrator."""
+    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+    scenario = scenario if scenario is not None else built.scenario
+    simulator = Simulator(built.diagram)
+    if scenario is not None:
+        ApplySimulatorConfig(scenario.integrator.to_simulator_config(), simulator)
+    return simulator
+
+
+def _poses_from_log(data: np.ndarray, n: int) -> np.ndarray:
+    """``(12 n, m)`` logged pose bus -> ``(m, n, 4, 4)``."""
+    m = data.shape[1]
+    return unpack_poses(data.T.reshape(-1), n * m).reshape(m, n, 4, 4)
+
+
+def simulate(scenario_or_built, *, horizon: float | None = None) -> SimulationResult:
+    """Simulate a :class:`Scenario` (or a path / YAML text, or a :class:`BuiltDiagram`).
+
+    Args:
+        scenario_or_built: what to run. A BuiltDiagram is simulated as built (its context is
+            fresh each call).
+        horizon: simulated time [s]; defaults to ``scenario.horizon``.
+
+    Returns:
+        A :class:`SimulationResult` with the logs on ``[0, horizon]``.
+    """
+    if isinstance(scenario_or_built, BuiltDiagram):
+        built = scenario_or_built
+        scenario = built.scenario
+    else:
+        scenario = (
+            scenario_or_built
+            if isinstance(scenario_or_built, Scenario)
+            else load_scenario(scenario_or_built)
+        )
+        scenario.validate()
+        built = None
+    if horizon is None:
+        if scenario is None:
+            raise ValueError("horizon: required for a BuiltDiagram without a scenario")
+        horizon = scenario.horizon
+    horizon = check_positive(horizon, "horizon")
+    if built is None:
+        built = build_diagram(scenario)
+    if "poses" not in built.loggers:
+        raise ValueError("the diagram has no 'poses' logger (see builders.AddLoggers)")
+
+    start = time.perf_counter()
+    simulator = make_simulator(built, scenario)
+    context = simulator.get_mutable_context()
+    simulator.Initialize()
+    end_time = horizon * (1.0 + HORIZON_SLACK) + HORIZON_SLACK
+    simulator.AdvanceTo(end_time)
+    wall_time = time.perf_counter() - start
+
+    realization = built.realization
+    pose_log = built.loggers["poses"].FindLog(context)
+    times = np.array(pose_log.sample_times(), copy=True)
+    keep = times <= end_time
+    data = np.array(pose_log.data(), copy=True)[:, keep]
+    times = times[keep]
+    n = data.shape[0] // 12
+    poses = _poses_from_log(data, n)
+
+    velocities = None
+    for key in ("twists", "velocities"):
+        if key in built.loggers:
+            log = built.loggers[key].FindLog(context)
+            velocities = np.array(log.data(), copy=True)[:, keep].T.reshape(-1, n, 6)
+            break
+    measured = None
+    if "measured_poses" in built.loggers:
+        log = built.loggers["measured_poses"].FindLog(context)
+        measured = _poses_from_log(np.array(log.data(), copy=True)[:, keep], n)
+
+    switching_times = np.zeros(0)
+    adjacencies = None
+    adjacency = None
+    formation = None
+    if realization is not None:
+        schedule = realization.schedule
+        mask = np.asarray(schedule.switching_times) <= horizon
+        switching_times = np.asarray(schedule.switching_times)[mask]
+        adjacencies = np.asarray(schedule.adjacencies)[mask]
+        adjacency = realization.initial_adjacency
+        formation = realization.formation
+    sample_times = np.zeros(0)
+    metadata = {"wall_time_s": wall_time, "horizon": horizon}
+    try:
+        metadata["drake_version"] = importlib.metadata.version("drake")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover
+        metadata["drake_version"] = "unknown"
+    if scenario is not None:
+        h = float(scenario.measurement.sampling_period)
+        if h > 0:
+            sample_times = h * np.arange(int(np.floor(horizon / h * (1 + 1e-12))) + 1)
+        law = scenario.law if scenario.level == "kinematic" else scenario.dynamic.law
+        describe = getattr(law, "describe", None)
+        metadata.update(
+            level=scenario.level,
+            form=scenario.form,
+            seed=scenario.seed,
+            num_agents=scenario.num_agents,
+            law=describe() if callable(describe) else repr(law),
+            noise_seed=None if realization is None else realization.noise_seed,
+        )
+    return SimulationResult(
+        times=times,
+        poses=poses,
+        velocities=velocities,
+        measured_poses=measured,
+        formation=formation,
+        adjacency=adjacency,
+        switching_times=switching_times,
+        adjacencies=adjacencies,
+        sample_times=sample_times,
+        scenario_name="" if scenario is None else scenario.name,
+        scenario_yaml="" if scenario is None else dump_scenario(scenario),
+        metadata=metadata,
+    )
