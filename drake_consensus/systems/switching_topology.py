@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import EventStatus, LeafSystem
 
 from ..graphs import SwitchingSchedule
 
@@ -168,5 +168,7 @@ class SwitchingTopology(LeafSystem):
     def _SwitchPeriodic(self, context, state) -> None:
         offset = self._times[self._first_event]
         k = self._first_event + round(float(context.get_time() - offset) / self._period)
-        k = min(max(k, 0), self._times.size - 1)
+        if not 0 <= k < self._times.size:
+            return EventStatus.DidNothing()  # past the last switch: the graph stays
         self._set(state, k + 1)
+        return EventStatus.Succeeded()
