@@ -11,7 +11,13 @@ from pydrake.systems.primitives import Multiplexer
 from drake_consensus import graphs, laws, layout, lie
 from drake_consensus.edges import EdgeList
 from drake_consensus.representations import REPRESENTATIONS
-from drake_consensus.systems import ConsensusController, KinematicAgent, SwitchingTopology
+from drake_consensus.systems import (
+    ConsensusController,
+    KinematicAgent,
+    NoisyPoseSampler,
+    SampledKinematicAgent,
+    SwitchingTopology,
+)
 
 N = 5
 
@@ -263,3 +269,46 @@ def test_bad_adjacency_input():
     dut = ConsensusController(agent_index=0, num_agents=N, law=laws.LawSpec())
     with pytest.raises(ValueError, match="non-negative"):
         evaluate(dut, layout.pack_poses(G), A)
+
+
+def documented_ports(cls):
+    """The ``input_ports`` / ``output_ports`` lists of a class's ``.. pydrake_system::`` block."""
+    lines = cls.__doc__.split(".. pydrake_system::")[1].splitlines()
+    ports, current = {"input_ports": [], "output_ports": []}, None
+    for line in lines[1:]:
+        stripped = line.strip()
+        if stripped.rstrip(":") in ports:
+            current = stripped.rstrip(":")
+        elif stripped.startswith("- ") and current:
+            ports[current].append(stripped[2:].replace("(optional)", "").strip())
+        elif stripped and not stripped.startswith("name:") and current:
+            break
+        elif not stripped and current and any(ports.values()):
+            break
+    return ports
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: KinematicAgent(),
+        lambda: SampledKinematicAgent(period=0.1),
+        lambda: ConsensusController(agent_index=0, num_agents=2, law=laws.LawSpec()),
+        lambda: SwitchingTopology.Fixed(np.eye(2)),
+        lambda: NoisyPoseSampler(num_agents=2, period=0.1),
+    ],
+    ids=[
+        "KinematicAgent",
+        "SampledKinematicAgent",
+        "ConsensusController",
+        "SwitchingTopology",
+        "NoisyPoseSampler",
+    ],
+)
+def test_documented_ports_match_declared_ports(make):
+    dut = make()
+    documented = documented_ports(type(dut))
+    declared_inputs = [dut.get_input_port(k).get_name() for k in range(dut.num_input_ports())]
+    declared_outputs = [dut.get_output_port(k).get_name() for k in range(dut.num_output_ports())]
+    assert documented["input_ports"] == declared_inputs
+    assert documented["output_ports"] == declared_outputs

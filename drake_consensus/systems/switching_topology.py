@@ -41,7 +41,9 @@ class SwitchingTopology(LeafSystem):
     - when ``schedule.period`` is set (:meth:`SwitchingSchedule.periodic`) and the times equal
       Drake's sample times ``offset + k period`` to rounding: one periodic event with that
       period and offset, the graph index recovered from the time as
-      ``round((t - offset) / period)``;
+      ``round((t - offset) / period)`` (after the last switch the event keeps firing but
+      reports ``EventStatus.DidNothing()``, so the state and the consumers' caches are left
+      alone);
     - otherwise one periodic event per switching time, with offset ``t_k`` and a huge finite
       period (1e9 s).
 
