@@ -14,16 +14,18 @@ ROTATION_TOLERANCE = 1e-6
 
 def as_float_array(value, name: str) -> np.ndarray:
     """``value`` as a float64 array; raises if it is not numeric or not finite."""
+    if value is None:
+        raise ValueError(f"{name} must be a numeric array, got None")
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as error:
         raise ValueError(f"{name} must be a numeric array, got {value!r}") from error
-    if not np.all(np.isfinite(array)):
-        bad = np.argwhere(~np.isfinite(array))[0]
-        raise ValueError(
-            f"{name} must be finite, but entry {tuple(int(k) for k in bad)} is "
-            f"{array[tuple(bad)]!r}"
-        )
+    finite = np.isfinite(array)
+    if not finite.all():
+        if array.ndim == 0:
+            raise ValueError(f"{name} must be finite, got {float(array)!r}")
+        bad = tuple(int(k) for k in np.argwhere(~finite)[0])
+        raise ValueError(f"{name} must be finite, but entry {bad} is {float(array[bad])!r}")
     return array
 
 
@@ -47,33 +49,71 @@ def check_rotations(value, name: str = "R", tolerance: float = ROTATION_TOLERANC
     """
     R = as_float_array(value, name)
     check_trailing_shape(R, (3, 3), name)
-    Rt_R = np.swapaxes(R, -1, -2) @ R
-    error = np.abs(Rt_R - np.eye(3)).max(axis=(-1, -2)) if R.size else np.zeros(R.shape[:-2])
+    error, det = _orthogonality_error_and_det(R)
     if np.any(error > tolerance):
-        index = np.unravel_index(int(np.argmax(error)), error.shape) if error.ndim else ()
         raise ValueError(
-            f"{name}{list(index) if index else ''} is not a rotation matrix: "
+            f"{name}{_index_text(np.argmax(error), error.shape)} is not a rotation matrix: "
             f"max |R^T R - I| = {float(np.max(error)):.3g} > {tolerance:g}"
         )
-    det = np.linalg.det(R) if R.size else np.ones(R.shape[:-2])
     if np.any(det < 0):
-        index = np.unravel_index(int(np.argmin(det)), det.shape) if det.ndim else ()
         raise ValueError(
-            f"{name}{list(index) if index else ''} is a reflection (det = {float(np.min(det)):.3g}),"
-            " expected a rotation with det = +1"
+            f"{name}{_index_text(np.argmin(det), det.shape)} is a reflection "
+            f"(det = {float(np.min(det)):.3g}), expected a rotation with det = +1"
         )
     return R
+
+
+def _index_text(flat_index, shape) -> str:
+    """``"[i, j]"`` for the batch index of a flat position (``""`` for a single matrix)."""
+    if not shape:
+        return ""
+    return str([int(k) for k in np.unravel_index(int(flat_index), shape)])
+
+
+_BATCHED_MATMUL_LIMIT = 64
+"""Below this many matrices numpy's batched matmul/det are fastest, above it elementwise sums."""
+
+
+def _orthogonality_error_and_det(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``max |R^T R - I|`` and ``det R`` of each matrix of ``R (..., 3, 3)``."""
+    batch = R.shape[:-2]
+    count = R.size // 9
+    if count == 0:
+        return np.zeros(batch), np.ones(batch)
+    if count <= _BATCHED_MATMUL_LIMIT:
+        error = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-1, -2))
+        return error, np.linalg.det(R)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = R.reshape(-1, 9).T
+    gram = np.stack(
+        [
+            r00 * r00 + r10 * r10 + r20 * r20 - 1.0,
+            r01 * r01 + r11 * r11 + r21 * r21 - 1.0,
+            r02 * r02 + r12 * r12 + r22 * r22 - 1.0,
+            r00 * r01 + r10 * r11 + r20 * r21,
+            r00 * r02 + r10 * r12 + r20 * r22,
+            r01 * r02 + r11 * r12 + r21 * r22,
+        ]
+    )
+    error = np.abs(gram).max(axis=0)
+    det = (
+        r00 * (r11 * r22 - r12 * r21)
+        - r01 * (r10 * r22 - r12 * r20)
+        + r02 * (r10 * r21 - r11 * r20)
+    )
+    return error.reshape(batch), det.reshape(batch)
 
 
 def check_poses(value, name: str = "G", tolerance: float = ROTATION_TOLERANCE) -> np.ndarray:
     """Validate a batch of homogeneous transforms ``(..., 4, 4)`` in SE(3)."""
     G = as_float_array(value, name)
     check_trailing_shape(G, (4, 4), name)
-    bottom = G[..., 3, :]
-    if np.any(np.abs(bottom - np.array([0.0, 0.0, 0.0, 1.0])) > tolerance):
+    deviation = np.abs(G[..., 3, :] - np.array([0.0, 0.0, 0.0, 1.0])).max(axis=-1)
+    if np.any(deviation > tolerance):
+        flat = int(np.argmax(deviation))
+        row = G.reshape(-1, 4, 4)[flat, 3]
         raise ValueError(
-            f"{name} must have bottom row [0, 0, 0, 1] (an element of SE(3)), got "
-            f"{bottom.reshape(-1, 4)[np.argmax(np.abs(bottom - [0, 0, 0, 1]).reshape(-1, 4).max(1))]}"
+            f"{name}{_index_text(flat, deviation.shape)} must have bottom row [0, 0, 0, 1] "
+            f"(an element of SE(3)), got {row.tolist()}"
         )
     check_rotations(G[..., :3, :3], f"rotation block of {name}", tolerance)
     return G
@@ -112,6 +152,10 @@ def check_nonnegative(value, name: str) -> float:
 
 def check_choice(value, choices, name: str) -> str:
     """``value`` if it is one of ``choices``, else a ValueError listing them."""
-    if value not in choices:
+    try:
+        valid = value in choices
+    except TypeError:  # unhashable value and a set/dict of choices
+        valid = False
+    if not valid:
         raise ValueError(f"{name} must be one of {sorted(choices)}, got {value!r}")
     return value

@@ -16,6 +16,20 @@ from ._checks import as_float_array
 __all__ = ["EdgeList"]
 
 
+def _check_indices(indices, n: int) -> np.ndarray:
+    """``indices`` (an int or a sequence of ints) as a flat int array of agents in ``[0, n)``."""
+    array = np.asarray(indices).ravel()
+    if array.size == 0:
+        return np.zeros(0, dtype=int)
+    if array.dtype.kind == "f" and np.all(np.isfinite(array) & (array == np.round(array))):
+        array = array.astype(int)
+    if array.dtype.kind not in "iu":
+        raise ValueError(f"receivers must be integer agent indices, got {indices!r}")
+    if array.min() < 0 or array.max() >= n:
+        raise ValueError(f"receivers must be agent indices in [0, {n}), got {indices!r}")
+    return array
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class EdgeList:
     """The edges of an adjacency matrix, sorted by receiver.
@@ -55,7 +69,7 @@ class EdgeList:
             rows, cols = np.nonzero(A > 0)
         else:
             selected = np.zeros(n, dtype=bool)
-            selected[np.asarray(receivers, dtype=int)] = True
+            selected[_check_indices(receivers, n)] = True
             rows, cols = np.nonzero((A > 0) & selected[:, None])
         weights = A[rows, cols]
         row_starts = np.searchsorted(rows, np.arange(n + 1))
@@ -66,10 +80,18 @@ class EdgeList:
         return int(self.receivers.size)
 
     def sum_by_receiver(self, values: np.ndarray) -> np.ndarray:
-        """``out[i] = sum over edges e with receivers[e] == i of values[e]``; ``(m, ...) -> (n, ...)``."""
+        """``out[i] = sum of values[e] over the edges e with receivers[e] == i``.
+
+        ``values (m, ...)`` -> ``(n, ...)``; rows of agents without edges are zero.
+        """
         values = np.asarray(values)
+        if values.ndim == 0 or values.shape[0] != self.num_edges:
+            raise ValueError(
+                f"values must have one entry per edge on the leading axis ({self.num_edges} "
+                f"edges), got shape {values.shape}"
+            )
         n = self.num_agents
-        out = np.zeros((n,) + values.shape[1:], dtype=values.dtype)
+        out = np.zeros((n, *values.shape[1:]), dtype=values.dtype)
         if self.num_edges == 0:
             return out
         nonempty = self.row_starts[1:] > self.row_starts[:-1]

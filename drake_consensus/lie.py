@@ -17,22 +17,22 @@ from ._checks import as_float_array, check_poses, check_rotations, check_trailin
 
 __all__ = [
     "hat",
-    "vee",
-    "so3_exp",
-    "so3_log",
-    "so3_angle",
-    "rotation_to_quaternion",
-    "quaternion_to_rotation",
-    "quaternion_multiply",
-    "twist_hat",
-    "twist_vee",
-    "se3_exp",
-    "se3_log",
-    "se3_inverse",
     "make_pose",
     "project_to_rotation",
+    "quaternion_multiply",
+    "quaternion_to_rotation",
     "random_rotations",
     "random_unit_vectors",
+    "rotation_to_quaternion",
+    "se3_exp",
+    "se3_inverse",
+    "se3_log",
+    "so3_angle",
+    "so3_exp",
+    "so3_log",
+    "twist_hat",
+    "twist_vee",
+    "vee",
 ]
 
 _SMALL = 1e-6  # below this angle the closed forms switch to Taylor series
@@ -45,7 +45,7 @@ def hat(p) -> np.ndarray:
     """
     p = np.asarray(p, dtype=float)
     check_trailing_shape(p, (3,), "p")
-    out = np.zeros(p.shape + (3,))
+    out = np.zeros((*p.shape, 3))
     out[..., 0, 1] = -p[..., 2]
     out[..., 0, 2] = p[..., 1]
     out[..., 1, 0] = p[..., 2]
@@ -77,10 +77,12 @@ def _sinc(x):
 
 
 def _one_minus_cos_over_sq(x):
-    """(1 - cos x)/x^2."""
-    small = np.abs(x) < 1e-4
-    safe = np.where(small, 1.0, x)
-    return np.where(small, 0.5 - x * x / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
+    """(1 - cos x)/x^2, as (1/2) sinc(x/2)^2: accurate to rounding error at every x.
+
+    (The direct quotient loses ``eps / x^2`` relative accuracy, 2e-9 at x = 1e-4.)
+    """
+    s = _sinc(0.5 * np.asarray(x, dtype=float))
+    return 0.5 * s * s
 
 
 def _x_minus_sin_over_cube(x):
@@ -91,43 +93,63 @@ def _x_minus_sin_over_cube(x):
 
 
 def so3_exp(x) -> np.ndarray:
-    """Rotation matrix ``exp(hat(x))`` of rotation vectors ``x`` ``(..., 3)``."""
+    """Rotation matrix ``exp(hat(x))`` of rotation vectors ``x`` ``(..., 3)``.
+
+    Rodrigues' formula ``cos(t) I + sinc(t) hat(x) + ((1 - cos t)/t^2) x x^T`` with
+    ``t = |x|``, accurate to rounding error at every angle.
+    """
     x = as_float_array(x, "x")
     check_trailing_shape(x, (3,), "x")
-    theta = np.linalg.norm(x, axis=-1)[..., None, None]
-    K = hat(x)
-    return np.eye(3) + _sinc(theta) * K + _one_minus_cos_over_sq(theta) * (K @ K)
+    theta = np.sqrt(np.einsum("...i,...i->...", x, x))
+    a = _sinc(theta)
+    b = _one_minus_cos_over_sq(theta)
+    x0, x1, x2 = x[..., 0], x[..., 1], x[..., 2]
+    bx0, bx1, bx2 = b * x0, b * x1, b * x2
+    ax0, ax1, ax2 = a * x0, a * x1, a * x2
+    c = np.cos(theta)
+    out = np.empty((*x.shape[:-1], 3, 3))
+    out[..., 0, 0] = c + bx0 * x0
+    out[..., 1, 1] = c + bx1 * x1
+    out[..., 2, 2] = c + bx2 * x2
+    out[..., 0, 1] = bx0 * x1 - ax2
+    out[..., 1, 0] = bx0 * x1 + ax2
+    out[..., 0, 2] = bx0 * x2 + ax1
+    out[..., 2, 0] = bx0 * x2 - ax1
+    out[..., 1, 2] = bx1 * x2 - ax0
+    out[..., 2, 1] = bx1 * x2 + ax0
+    return out
 
 
 def rotation_to_quaternion(R, *, check: bool = True) -> np.ndarray:
     """Unit quaternions ``[w, x, y, z]`` with ``w >= 0`` of rotations ``R`` ``(..., 3, 3)``.
 
-    Shepperd's method: the largest of ``w, |x|, |y|, |z|`` is computed from the diagonal and the
-    others from off-diagonal sums, so every angle is accurate to rounding error.
+    Shepperd's method: the symmetric matrix ``K = 4 q q^T`` is formed from sums and differences
+    of the entries of ``R``; its column ``k`` with the largest diagonal entry
+    ``4 q_k^2 >= 1`` is ``4 q_k q``, so normalizing it gives ``+-q`` with an absolute error of a
+    few ulps at every angle (0, 1e-12, pi - 1e-12, pi). Only that column is computed. With
+    ``check=False`` (no validation), a matrix that is not a rotation still gives a unit
+    quaternion, close to that of the nearest rotation when ``R`` is close to SO(3).
     """
     R = check_rotations(R) if check else np.asarray(R, dtype=float)
-    r00, r11, r22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
+    r00, r01, r02 = R[..., 0, 0], R[..., 0, 1], R[..., 0, 2]
+    r10, r11, r12 = R[..., 1, 0], R[..., 1, 1], R[..., 1, 2]
+    r20, r21, r22 = R[..., 2, 0], R[..., 2, 1], R[..., 2, 2]
     trace = r00 + r11 + r22
-    # 4 * (w^2, x^2, y^2, z^2) = 1 + (trace, 2 r00 - trace, ...)
-    candidates = np.stack([trace, r00, r11, r22], axis=-1)
-    case = np.argmax(candidates, axis=-1)
-    q = np.empty(R.shape[:-2] + (4,))
-    d21, d02, d10 = R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]
-    s01, s02, s12 = R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        # case 0: w largest
-        w0 = 0.5 * np.sqrt(np.maximum(1.0 + trace, 0.0))
-        c0 = np.stack([w0, d21 / (4 * w0), d02 / (4 * w0), d10 / (4 * w0)], axis=-1)
-        x1 = 0.5 * np.sqrt(np.maximum(1.0 + r00 - r11 - r22, 0.0))
-        c1 = np.stack([d21 / (4 * x1), x1, s01 / (4 * x1), s02 / (4 * x1)], axis=-1)
-        y2 = 0.5 * np.sqrt(np.maximum(1.0 - r00 + r11 - r22, 0.0))
-        c2 = np.stack([d02 / (4 * y2), s01 / (4 * y2), y2, s12 / (4 * y2)], axis=-1)
-        z3 = 0.5 * np.sqrt(np.maximum(1.0 - r00 - r11 + r22, 0.0))
-        c3 = np.stack([d10 / (4 * z3), s02 / (4 * z3), s12 / (4 * z3), z3], axis=-1)
-    c = case[..., None]
-    q = np.where(c == 0, c0, np.where(c == 1, c1, np.where(c == 2, c2, c3)))
-    q = np.where(q[..., :1] < 0, -q, q)
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    # K = [[1 + tr, d21, d02, d10], [d21, 1 + 2 r00 - tr, s01, s02],
+    #      [d02, s01, 1 + 2 r11 - tr, s12], [d10, s02, s12, 1 + 2 r22 - tr]], 4 q_k^2 = K_kk:
+    # the largest K_kk is that of the largest of (trace, r00, r11, r22).
+    case = np.argmax(np.stack([trace, r00, r11, r22], axis=-1), axis=-1)
+    d21, d02, d10 = r21 - r12, r02 - r20, r10 - r01
+    s01, s02, s12 = r01 + r10, r02 + r20, r12 + r21
+    q = np.empty((*R.shape[:-2], 4))
+    c0, c1, c2 = case == 0, case == 1, case == 2  # else case 3
+    q[..., 0] = np.where(c0, 1.0 + trace, np.where(c1, d21, np.where(c2, d02, d10)))
+    q[..., 1] = np.where(c0, d21, np.where(c1, 1.0 + 2.0 * r00 - trace, np.where(c2, s01, s02)))
+    q[..., 2] = np.where(c0, d02, np.where(c1, s01, np.where(c2, 1.0 + 2.0 * r11 - trace, s12)))
+    q[..., 3] = np.where(c0, d10, np.where(c1, s02, np.where(c2, s12, 1.0 + 2.0 * r22 - trace)))
+    # |column| = 4 |q_k| >= 2 for a rotation; the sign makes w >= 0.
+    scale = np.copysign(1.0 / np.sqrt(np.einsum("...i,...i->...", q, q)), q[..., 0])
+    return q * scale[..., None]
 
 
 def quaternion_to_rotation(q) -> np.ndarray:
@@ -138,7 +160,7 @@ def quaternion_to_rotation(q) -> np.ndarray:
     if np.any(norm == 0):
         raise ValueError("q must be non-zero quaternions [w, x, y, z], got a zero quaternion")
     w, x, y, z = np.moveaxis(q / norm, -1, 0)
-    out = np.empty(q.shape[:-1] + (3, 3))
+    out = np.empty((*q.shape[:-1], 3, 3))
     out[..., 0, 0] = 1 - 2 * (y * y + z * z)
     out[..., 0, 1] = 2 * (x * y - w * z)
     out[..., 0, 2] = 2 * (x * z + w * y)
@@ -155,6 +177,8 @@ def quaternion_multiply(p, q) -> np.ndarray:
     """Hamilton product ``p * q`` of quaternions ``[w, x, y, z]`` (``R(p q) = R(p) R(q)``)."""
     p = np.asarray(p, dtype=float)
     q = np.asarray(q, dtype=float)
+    check_trailing_shape(p, (4,), "p")
+    check_trailing_shape(q, (4,), "q")
     pw, px, py, pz = np.moveaxis(p, -1, 0)
     qw, qx, qy, qz = np.moveaxis(q, -1, 0)
     return np.stack(
@@ -194,24 +218,40 @@ def twist_hat(xi) -> np.ndarray:
     """The 4x4 matrix ``[[hat(omega), v], [0, 0]]`` of body twists ``xi = [omega; v]``."""
     xi = np.asarray(xi, dtype=float)
     check_trailing_shape(xi, (6,), "xi")
-    out = np.zeros(xi.shape[:-1] + (4, 4))
+    out = np.zeros((*xi.shape[:-1], 4, 4))
     out[..., :3, :3] = hat(xi[..., :3])
     out[..., :3, 3] = xi[..., 3:]
     return out
 
 
 def twist_vee(M) -> np.ndarray:
-    """Inverse of :func:`twist_hat`: ``[vee(M[:3, :3]); M[:3, 3]]`` (skew part of the rotation block)."""
+    """Inverse of :func:`twist_hat`: ``[vee(M[:3, :3]); M[:3, 3]]``.
+
+    ``vee`` takes the skew-symmetric part of the rotation block.
+    """
     M = np.asarray(M, dtype=float)
     check_trailing_shape(M, (4, 4), "M")
     return np.concatenate([vee(M[..., :3, :3]), M[..., :3, 3]], axis=-1)
 
 
-def _left_jacobian(omega):
-    """V(omega) = I + (1-cos t)/t^2 K + (t - sin t)/t^3 K^2, the translation part of exp."""
-    theta = np.linalg.norm(omega, axis=-1)[..., None, None]
-    K = hat(omega)
-    return np.eye(3) + _one_minus_cos_over_sq(theta) * K + _x_minus_sin_over_cube(theta) * (K @ K)
+def _cross(a, b):
+    """cross(a, b) over the last axis (faster than np.cross for small batches)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def _left_jacobian_times(omega, v):
+    """V(omega) v with V = I + ((1-cos t)/t^2) K + ((t - sin t)/t^3) K^2, K = hat(omega).
+
+    The translation part of exp; ``K^2 v = omega (omega . v) - t^2 v`` avoids 3x3 products.
+    """
+    theta2 = np.einsum("...i,...i->...", omega, omega)
+    theta = np.sqrt(theta2)
+    c1 = _one_minus_cos_over_sq(theta)[..., None]
+    c2 = _x_minus_sin_over_cube(theta)[..., None]
+    wv = np.einsum("...i,...i->...", omega, v)[..., None]
+    return v + c1 * _cross(omega, v) + c2 * (omega * wv - theta2[..., None] * v)
 
 
 def se3_exp(xi) -> np.ndarray:
@@ -223,9 +263,9 @@ def se3_exp(xi) -> np.ndarray:
     xi = as_float_array(xi, "xi")
     check_trailing_shape(xi, (6,), "xi")
     omega, v = xi[..., :3], xi[..., 3:]
-    out = np.zeros(xi.shape[:-1] + (4, 4))
+    out = np.zeros((*xi.shape[:-1], 4, 4))
     out[..., :3, :3] = so3_exp(omega)
-    out[..., :3, 3] = (_left_jacobian(omega) @ v[..., None])[..., 0]
+    out[..., :3, 3] = _left_jacobian_times(omega, v)
     out[..., 3, 3] = 1.0
     return out
 
@@ -234,18 +274,16 @@ def se3_log(G, *, check: bool = True) -> np.ndarray:
     """Body twists ``xi (..., 6)`` with ``se3_exp(xi) == G``, rotation angle in ``[0, pi]``."""
     G = check_poses(G) if check else np.asarray(G, dtype=float)
     omega = so3_log(G[..., :3, :3], check=False)
-    theta = np.linalg.norm(omega, axis=-1)[..., None, None]
-    K = hat(omega)
-    # V^-1 = I - K/2 + (1/t^2) (1 - t sin t / (2 (1 - cos t))) K^2
+    T = G[..., :3, 3]
+    theta2 = np.einsum("...i,...i->...", omega, omega)
+    theta = np.sqrt(theta2)
+    # V^-1 = I - K/2 + c K^2 with c = (1 - (t/2) cot(t/2)) / t^2 (its series below 1e-3; the
+    # half-angle form keeps c accurate above it, where t sin t / (2 (1 - cos t)) loses 1e-10).
     small = theta < 1e-3
-    t = np.where(small, 1.0, theta)
-    coefficient = np.where(
-        small,
-        1.0 / 12.0 + theta**2 / 720.0,
-        (1.0 - t * np.sin(t) / (2.0 * (1.0 - np.cos(t)))) / (t * t),
-    )
-    V_inv = np.eye(3) - 0.5 * K + coefficient * (K @ K)
-    v = (V_inv @ G[..., :3, 3][..., None])[..., 0]
+    h = 0.5 * np.where(small, 1.0, theta)
+    c = np.where(small, 1.0 / 12.0 + theta2 / 720.0, (1.0 - h / np.tan(h)) / (4.0 * h * h))
+    wT = np.einsum("...i,...i->...", omega, T)[..., None]
+    v = T - 0.5 * _cross(omega, T) + c[..., None] * (omega * wT - theta2[..., None] * T)
     return np.concatenate([omega, v], axis=-1)
 
 
@@ -261,12 +299,15 @@ def se3_inverse(G, *, check: bool = True) -> np.ndarray:
 
 
 def make_pose(R, T) -> np.ndarray:
-    """Homogeneous poses ``[[R, T], [0, 1]]`` from rotations ``(..., 3, 3)`` and translations ``(..., 3)``."""
+    """Homogeneous poses ``[[R, T], [0, 1]]`` ``(..., 4, 4)``.
+
+    ``R``: rotations ``(..., 3, 3)``; ``T``: translations ``(..., 3)``; batch shapes broadcast.
+    """
     R = check_rotations(R)
     T = as_float_array(T, "T")
     check_trailing_shape(T, (3,), "T")
     batch = np.broadcast_shapes(R.shape[:-2], T.shape[:-1])
-    out = np.zeros(batch + (4, 4))
+    out = np.zeros((*batch, 4, 4))
     out[..., :3, :3] = R
     out[..., :3, 3] = T
     out[..., 3, 3] = 1.0
@@ -285,8 +326,28 @@ def project_to_rotation(M) -> np.ndarray:
     return U @ Vt
 
 
+def _check_count(n) -> int:
+    """``n`` as a non-negative int (the number of samples)."""
+    if isinstance(n, bool | np.bool_) or not isinstance(n, int | np.integer):
+        if not (isinstance(n, float | np.floating) and np.isfinite(n) and float(n).is_integer()):
+            raise ValueError(f"n must be a non-negative integer, got {n!r}")
+    if n < 0:
+        raise ValueError(f"n must be a non-negative integer, got {n!r}")
+    return int(n)
+
+
+def _check_rng(rng) -> np.random.Generator:
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(
+            f"rng must be a numpy.random.Generator (e.g. np.random.default_rng(seed)), got {rng!r}"
+        )
+    return rng
+
+
 def random_unit_vectors(n: int, rng: np.random.Generator) -> np.ndarray:
     """``n`` independent directions uniform on the unit sphere S^2, shape ``(n, 3)``."""
+    n = _check_count(n)
+    rng = _check_rng(rng)
     v = rng.standard_normal((n, 3))
     norm = np.linalg.norm(v, axis=1, keepdims=True)
     while np.any(norm < 1e-12):  # probability zero, but never divide by it
@@ -296,38 +357,57 @@ def random_unit_vectors(n: int, rng: np.random.Generator) -> np.ndarray:
     return v / norm
 
 
+# 1/(2k+3)! (-1)^k, k = 0..7: theta - sin theta = theta^3 sum_k c_k theta^(2k), exact to rounding
+# for theta <= 1 (the first omitted term is below 1e-16 of the sum there).
+_X_MINUS_SIN_SERIES = tuple((-1.0) ** k / float(np.prod(np.arange(1, 2 * k + 4))) for k in range(8))
+
+
+def _x_minus_sin(theta):
+    """theta - sin(theta) for theta >= 0 without the cancellation of the direct difference."""
+    theta = np.asarray(theta, dtype=float)
+    t2 = theta * theta
+    series = np.zeros_like(theta)
+    for c in reversed(_X_MINUS_SIN_SERIES):
+        series = series * t2 + c
+    return np.where(theta <= 1.0, theta * t2 * series, theta - np.sin(theta))
+
+
 def _angle_cdf_inverse(p, max_angle):
-    """theta with (theta - sin theta) = p (max_angle - sin max_angle), by Newton's method."""
-    target = p * (max_angle - np.sin(max_angle))
-    theta = np.cbrt(6.0 * target)  # theta - sin theta ~ theta^3 / 6
-    theta = np.minimum(theta, max_angle)
-    for _ in range(50):
-        f = theta - np.sin(theta) - target
-        df = np.maximum(1.0 - np.cos(theta), 1e-300)
-        step = f / df
+    """theta in [0, max_angle] with theta - sin(theta) = p (max_angle - sin max_angle) (Newton)."""
+    target = p * _x_minus_sin(max_angle)
+    theta = np.minimum(np.cbrt(6.0 * target), max_angle)  # theta - sin theta <= theta^3 / 6
+    for _ in range(60):
+        f = _x_minus_sin(theta) - target
+        df = 2.0 * np.sin(0.5 * theta) ** 2  # 1 - cos(theta)
+        step = np.where(df > 0, f / np.where(df > 0, df, 1.0), 0.0)
         theta = np.clip(theta - step, 0.0, max_angle)
-        if np.all(np.abs(step) < 1e-15 * np.maximum(theta, 1e-300)):
+        if np.all(np.abs(step) <= 4e-16 * theta):
             break
     return theta
 
 
-def random_rotations(n: int, rng: np.random.Generator, max_angle: float | None = None) -> np.ndarray:
+def random_rotations(
+    n: int, rng: np.random.Generator, max_angle: float | None = None
+) -> np.ndarray:
     """``n`` Haar-uniform rotations ``(n, 3, 3)``, optionally conditioned on ``theta < max_angle``.
 
-    Haar samples come from normalized Gaussian quaternions. With ``max_angle`` (0 < max_angle
-    <= pi) the samples are Haar restricted to the open ball ``B_max_angle(I)``: drawn by exact
-    rejection from Haar samples while the acceptance probability
-    ``(r - sin r) / pi`` is at least 1e-3 (r >= 0.57 rad), otherwise by the exact inverse of the
-    restricted angle distribution (density proportional to ``1 - cos theta``) with a uniform axis.
+    Haar samples come from normalized Gaussian quaternions; their angle has the density
+    ``(1 - cos theta) / pi`` on ``[0, pi]``. With ``max_angle`` (0 < max_angle <= pi) the
+    samples are Haar restricted to the open ball ``B_max_angle(I)`` (angle CDF
+    ``(t - sin t) / (r - sin r)``): drawn by exact rejection from Haar samples while the
+    acceptance probability ``(r - sin r) / pi`` is at least 1e-3 (r >= 0.57 rad), otherwise by
+    the exact inverse of the restricted angle distribution with a uniform axis.
     """
-    if int(n) != n or n < 0:
-        raise ValueError(f"n must be a non-negative integer, got {n!r}")
-    n = int(n)
+    n = _check_count(n)
+    rng = _check_rng(rng)
     if max_angle is None:
         return quaternion_to_rotation(_haar_quaternions(n, rng))
-    r = float(max_angle)
+    try:
+        r = float(max_angle)
+    except (TypeError, ValueError):
+        r = float("nan")
     if not (0.0 < r <= np.pi):
-        raise ValueError(f"max_angle must be in (0, pi], got {max_angle!r}")
+        raise ValueError(f"max_angle must be a number in (0, pi], got {max_angle!r}")
     acceptance = (r - np.sin(r)) / np.pi
     if acceptance >= 1e-3:
         accepted = np.empty((0, 4))

@@ -28,9 +28,9 @@ from collections.abc import Callable
 import numpy as np
 
 from ._checks import as_float_array, check_rotations, check_trailing_shape
-from .lie import hat, so3_exp, so3_log
+from .lie import hat, rotation_to_quaternion, so3_exp, so3_log
 
-__all__ = ["Representation", "REPRESENTATIONS", "get_representation"]
+__all__ = ["REPRESENTATIONS", "Representation", "get_representation"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,6 +52,9 @@ class Representation:
     """r: f is a diffeomorphism from the open ball B_r(I) onto B_{r'}(0)."""
     image_radius: float
     """r' = sup_{s < r} g(s) (inf for the Rodrigues parameters)."""
+    direct: Callable[[np.ndarray], np.ndarray] | None = dataclasses.field(default=None, repr=False)
+    """Optional closed form of ``f(R)`` for a (validated) ``R (..., 3, 3)``, e.g. from the
+    quaternion, used by :meth:`from_rotation` instead of ``(g(theta)/theta) Log(R)^vee``."""
 
     def __repr__(self) -> str:
         return f"REPRESENTATIONS[{self.name!r}]"
@@ -61,15 +64,16 @@ class Representation:
     def from_rotation(self, R, *, check: bool = True) -> np.ndarray:
         """``y = g(theta) u`` of rotations ``R (..., 3, 3)``; returns ``(..., 3)``.
 
-        Defined on all of SO(3) except where g itself is infinite (Rodrigues at theta = pi).
+        Defined on all of SO(3) except where g itself is infinite (Rodrigues at theta = pi),
+        also outside the injectivity ball (there ``f`` is not injective; e.g. ``"sin"`` is
+        ``(R - R^T)^vee`` for every R). ``check=False`` skips the validation of ``R``.
         """
-        x = so3_log(R, check=check)
+        if check:
+            R = check_rotations(R)
+        if self.direct is not None:
+            return self.direct(R)
+        x = so3_log(R, check=False)
         theta = np.linalg.norm(x, axis=-1)
-        if self.name == "rodrigues" and np.any(theta >= np.pi - 1e-12):
-            raise ValueError(
-                "the Rodrigues parameters tan(theta/2) u are infinite at theta = pi; "
-                f"got a rotation with theta = {float(theta.max()):.15g}"
-            )
         return self.g_over_theta(theta)[..., None] * x
 
     def to_rotation(self, y) -> np.ndarray:
@@ -80,35 +84,60 @@ class Representation:
         return so3_exp((1.0 / self.g_over_theta(theta))[..., None] * y)
 
     def jacobian(self, y) -> np.ndarray:
-        """``L_y (..., 3, 3)`` with ``dy/dt = L_y omega`` (body angular velocity), for ``|y| < r'``."""
+        """``L_y (..., 3, 3)`` with ``dy/dt = L_y omega`` for ``|y| < r'``.
+
+        ``omega`` is the body angular velocity (``dR/dt = R hat(omega)``).
+        """
         y = self._check_vectors(y, closed=False)
         theta = self.g_inverse(np.linalg.norm(y, axis=-1))
         return self._jacobian_at(theta, y)
 
     def jacobian_inverse(self, y) -> np.ndarray:
-        """``L_y^-1``; raises where the representation is not invertible."""
-        return np.linalg.inv(self.jacobian(y))
+        """``L_y^-1 (..., 3, 3)`` for ``|y| < r'`` (closed form).
+
+        ``L_y = a u u^T + b (I - u u^T) + c hat(u)`` with ``a = g'``, ``b = (g/2) cot(theta/2)``,
+        ``c = g/2`` acts on the plane orthogonal to ``u`` as ``b + c J`` with ``J^2 = -1``, so
+        ``L_y^-1 = u u^T / a + (b (I - u u^T) - c hat(u)) / (b^2 + c^2)``.
+        """
+        y = self._check_vectors(y, closed=False)
+        theta = self.g_inverse(np.linalg.norm(y, axis=-1))
+        a = self.g_prime(theta)
+        b = self.half_g_cot_half(theta)
+        uuT, u_hat_c = self._axis_terms(theta, y)
+        a, b = a[..., None, None], b[..., None, None]
+        # c hat(u) = hat(y)/2, so c^2 = |y|^2 / 4
+        c2 = (0.25 * np.einsum("...i,...i->...", y, y))[..., None, None]
+        return uuT / a + (b * (np.eye(3) - uuT) - u_hat_c) / (b * b + c2)
+
+    def _axis_terms(self, theta, y):
+        """``u u^T`` (0 where theta < 1e-8, where its coefficients cancel) and ``hat(y)/2``."""
+        s2 = np.einsum("...i,...i->...", y, y)
+        small = theta < 1e-8
+        safe = np.where(small, 1.0, s2)
+        uuT = np.where(
+            small[..., None, None], 0.0, y[..., :, None] * y[..., None, :] / safe[..., None, None]
+        )
+        return uuT, 0.5 * hat(y)
 
     def _jacobian_at(self, theta, y):
         """L_y from theta = |x| and y = g(theta) u (no checks)."""
-        gt = self.g_over_theta(theta)
-        safe = np.where(gt == 0, 1.0, gt)
-        x = y / safe[..., None]  # the rotation vector theta u
-        # u u^T = x x^T / theta^2 ; cancel theta^2 with the Taylor-safe coefficient
-        small = theta < 1e-8
-        th = np.where(small, 1.0, theta)
         a = self.g_prime(theta)  # coefficient of u u^T
         b = self.half_g_cot_half(theta)  # coefficient of (I - u u^T)
-        xxT = x[..., :, None] * x[..., None, :]
-        uuT = np.where(small[..., None, None], 0.0, xxT / (th * th)[..., None, None])
-        return b[..., None, None] * np.eye(3) + (a - b)[..., None, None] * uuT + 0.5 * hat(y)
+        uuT, half_hat_y = self._axis_terms(theta, y)
+        return b[..., None, None] * np.eye(3) + (a - b)[..., None, None] * uuT + half_hat_y
 
     # -- membership ---------------------------------------------------------------------------
 
     def contains(self, R, radius: float | None = None) -> np.ndarray:
-        """Boolean ``(...)``: rotation angle ``theta < radius`` (default ``r``, the chart's domain)."""
+        """Boolean ``(...)``: rotation angle ``theta < radius``.
+
+        The default radius is ``r``, the injectivity radius (the chart's domain).
+        """
         R = check_rotations(R)
-        bound = self.injectivity_radius if radius is None else float(radius)
+        try:
+            bound = self.injectivity_radius if radius is None else float(radius)
+        except (TypeError, ValueError):
+            bound = float("nan")
         if not (0.0 < bound <= np.pi):
             raise ValueError(f"radius must be in (0, pi], got {radius!r}")
         return np.linalg.norm(so3_log(R, check=False), axis=-1) < bound
@@ -136,6 +165,42 @@ def _series(small, approx, exact_fn, x):
     return np.where(small, approx, exact)
 
 
+def _sin_direct(R):
+    """(R - R^T)^vee = [r32 - r23, r13 - r31, r21 - r12] (= 2 sin(theta) u), exactly."""
+    return np.stack(
+        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
+        axis=-1,
+    )
+
+
+def _quaternion_vector_direct(R):
+    """sin(theta/2) u: the vector part of the quaternion with w >= 0."""
+    return rotation_to_quaternion(R, check=False)[..., 1:]
+
+
+_RODRIGUES_MIN_W = 5e-13
+"""Rodrigues parameters are refused where cos(theta/2) <= this (theta >= pi - 1e-12)."""
+
+
+def _rodrigues_direct(R):
+    """tan(theta/2) u = q_vec / w."""
+    q = rotation_to_quaternion(R, check=False)
+    w = q[..., 0]
+    if np.any(w <= _RODRIGUES_MIN_W):
+        theta = 2.0 * np.arctan2(np.linalg.norm(q[..., 1:], axis=-1), w)
+        raise ValueError(
+            "the Rodrigues parameters tan(theta/2) u are infinite at theta = pi; "
+            f"got a rotation with theta = {float(theta.max()):.15g} (>= pi - 1e-12)"
+        )
+    return q[..., 1:] / w[..., None]
+
+
+def _modified_rodrigues_direct(R):
+    """tan(theta/4) u = q_vec / (1 + w), |y| <= 1."""
+    q = rotation_to_quaternion(R, check=False)
+    return q[..., 1:] / (1.0 + q[..., :1])
+
+
 def _make() -> dict[str, Representation]:
     reps = {}
 
@@ -152,7 +217,9 @@ def _make() -> dict[str, Representation]:
         g_over_theta=asarray(lambda t: np.ones_like(t)),
         # (theta/2) cot(theta/2)
         half_g_cot_half=asarray(
-            lambda t: _series(np.abs(t) < 1e-4, 1.0 - t * t / 12.0, lambda a: (a / 2) / np.tan(a / 2), t)
+            lambda t: _series(
+                np.abs(t) < 1e-4, 1.0 - t * t / 12.0, lambda a: (a / 2) / np.tan(a / 2), t
+            )
         ),
         injectivity_radius=np.pi,
         image_radius=np.pi,
@@ -170,6 +237,7 @@ def _make() -> dict[str, Representation]:
         half_g_cot_half=asarray(lambda t: 0.5 * np.ones_like(t)),
         injectivity_radius=np.pi,
         image_radius=np.inf,
+        direct=_rodrigues_direct,
     )
     # modified Rodrigues: g = tan(theta/4); (g/2) cot(theta/2) = (1 - g^2)/4
     reps["modified_rodrigues"] = Representation(
@@ -179,11 +247,14 @@ def _make() -> dict[str, Representation]:
         g_inverse=asarray(lambda s: 4 * np.arctan(np.clip(s, 0.0, 1.0))),
         g_prime=asarray(lambda t: 0.25 / np.cos(t / 4) ** 2),
         g_over_theta=asarray(
-            lambda t: _series(np.abs(t) < 1e-4, 0.25 + t * t / 192.0, lambda a: np.tan(a / 4) / a, t)
+            lambda t: _series(
+                np.abs(t) < 1e-4, 0.25 + t * t / 192.0, lambda a: np.tan(a / 4) / a, t
+            )
         ),
         half_g_cot_half=asarray(lambda t: 0.25 * (1.0 - np.tan(t / 4) ** 2)),
         injectivity_radius=np.pi,
         image_radius=1.0,
+        direct=_modified_rodrigues_direct,
     )
     # (R - R^T)^vee = 2 sin(theta) u; (g/2) cot(theta/2) = 1 + cos(theta)
     reps["sin"] = Representation(
@@ -198,6 +269,7 @@ def _make() -> dict[str, Representation]:
         half_g_cot_half=asarray(lambda t: 1.0 + np.cos(t)),
         injectivity_radius=np.pi / 2,
         image_radius=2.0,
+        direct=_sin_direct,
     )
     # quaternion vector part: g = sin(theta/2); (g/2) cot(theta/2) = cos(theta/2)/2
     reps["quaternion_vector"] = Representation(
@@ -212,6 +284,7 @@ def _make() -> dict[str, Representation]:
         half_g_cot_half=asarray(lambda t: 0.5 * np.cos(t / 2)),
         injectivity_radius=np.pi,
         image_radius=1.0,
+        direct=_quaternion_vector_direct,
     )
     return reps
 
@@ -220,7 +293,7 @@ REPRESENTATIONS: dict[str, Representation] = _make()
 
 
 def get_representation(name) -> Representation:
-    """``REPRESENTATIONS[name]`` (or ``name`` itself if it is a Representation), else a clear error."""
+    """``REPRESENTATIONS[name]`` (``name`` itself if it is a Representation), else ValueError."""
     if isinstance(name, Representation):
         return name
     try:
