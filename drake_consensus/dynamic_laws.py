@@ -165,6 +165,12 @@ class DynamicLawSpec:
         return self
 
 
+# yaml_load_typed needs real types in dataclasses.fields(...).type, not postponed strings.
+for _field in dataclasses.fields(DynamicLawSpec):
+    _field.type = {"str": str, "float": float}.get(_field.type, _field.type)
+del _field
+
+
 # -- validation -------------------------------------------------------------------------------
 
 
@@ -223,7 +229,7 @@ def _check_positive_per_agent(value, num_agents, name):
     bad = np.flatnonzero(m <= 0)
     if bad.size:
         i = int(bad[0])
-        raise ValueError(f"{name}[{i}] must be positive, got {m[i]!r}")
+        raise ValueError(f"{name}[{i}] must be positive, got {float(m[i])!r}")
     return m
 
 
