@@ -356,6 +356,9 @@ class RunRecord:
     Disagreements in radians (rotation) and metres (translation), times in seconds; None where
     a value is not finite or does not exist (convergence time of a failed run). ``wall_time`` is
     the run's elapsed time in its worker (the only field that differs between replays).
+    ``warnings`` holds the distinct ``UserWarning`` messages the run emitted (e.g. the
+    scenario's warning that the initial rotations leave the region of the law's proposition),
+    at most 5, each cut to 300 characters.
     """
 
     run_index: int
@@ -370,9 +373,10 @@ class RunRecord:
     final_translation_disagreement: float | None
     wall_time: float
     error: str | None = None
+    warnings: tuple[str, ...] = ()
 
     @classmethod
-    def from_trace(cls, run_index, seed, trace, criterion, wall_time) -> RunRecord:
+    def from_trace(cls, run_index, seed, trace, criterion, wall_time, warnings=()) -> RunRecord:
         """Judge ``trace`` with ``criterion`` and record the result."""
         success, failure_class = classify_run(trace, criterion)
         t_rot = convergence_time(trace.times, trace.rotation, criterion.rotation_tolerance)
@@ -389,6 +393,7 @@ class RunRecord:
             initial_translation_disagreement=_finite_or_none(trace.translation[0]),
             final_translation_disagreement=_finite_or_none(trace.translation[-1]),
             wall_time=float(wall_time),
+            warnings=tuple(warnings),
         )
 
     def to_json(self) -> dict[str, Any]:
@@ -397,10 +402,12 @@ class RunRecord:
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> RunRecord:
         names = {field.name for field in dataclasses.fields(cls)}
-        missing = names - set(data) - {"error"}
+        missing = names - set(data) - {"error", "warnings"}
         if missing:
             raise ValueError(f"run record lacks the fields {sorted(missing)}: {data!r}")
-        return cls(**{name: data.get(name) for name in names})
+        values = {name: data.get(name) for name in names}
+        values["warnings"] = tuple(data.get("warnings") or ())
+        return cls(**values)
 
 
 # --------------------------------------------------------------------------------------------
@@ -515,6 +522,27 @@ class CampaignSummary:
         present = {record.run_index for record in self.records}
         return tuple(k for k in range(max(present, default=-1) + 1) if k not in present)
 
+    def replay(self, run_index: int, *, run_function: Callable | None = None):
+        """Run ``run_index`` of this campaign again from the stored scenario text.
+
+        The stored text is the effective scenario (horizon override applied); it is loaded with
+        :func:`drake_consensus.scenario.load_scenario`. ``run_function`` defaults to the
+        campaign's own when that was :func:`default_run_function`, and is required otherwise.
+        """
+        stored = self.header.get("run_function")
+        if run_function is None:
+            if stored != _qualified_name(default_run_function):
+                raise ValueError(
+                    f"run_function: this campaign used {stored!r}; pass it to replay a run"
+                )
+            run_function = default_run_function
+        from .scenario import load_scenario
+
+        scenario = load_scenario(self.header["scenario"])
+        return replay_run(
+            scenario, self.header["campaign_seed"], run_index, run_function=run_function
+        )
+
     def _values(self, name, success_only=False) -> np.ndarray:
         values = [
             getattr(record, name)
@@ -545,6 +573,7 @@ class CampaignSummary:
                 for method in INTERVAL_METHODS
             },
             "failure_counts": self.failure_counts,
+            "runs_with_warnings": sum(bool(record.warnings) for record in self.records),
             "missing_runs": list(self.missing_runs),
             "statistics": stats,
             "versions": self.header.get("versions"),
@@ -574,6 +603,9 @@ class CampaignSummary:
             lines.append(f"  {label:<34}[{100 * low:.2f} %, {100 * high:.2f} %]")
         failures = ", ".join(f"{k} {v}" for k, v in self.failure_counts.items()) or "none"
         lines.append(f"  {'failures':<34}{failures}")
+        warned = sum(bool(record.warnings) for record in self.records)
+        if warned:
+            lines.append(f"  {'runs with warnings':<34}{warned}")
         if self.missing_runs:
             lines.append(f"  {'missing run indices':<34}{list(self.missing_runs)[:10]}")
         for label, name, success_only in (
@@ -866,7 +898,10 @@ def _execute(context: _RunContext, run_index: int) -> RunRecord:
     scenario = dataclasses.replace(context.scenario, seed=seed)
     start = time.perf_counter()
     try:
-        trace = trace_from_result(context.run_function(scenario))
+        with warnings.catch_warnings(record=True) as caught:
+            # "always": the same messages in every run whichever process it runs in.
+            warnings.simplefilter("always", UserWarning)
+            trace = trace_from_result(context.run_function(scenario))
     except Exception as error:
         if context.on_error == "raise":
             error.add_note(
@@ -888,8 +923,22 @@ def _execute(context: _RunContext, run_index: int) -> RunRecord:
             wall_time=time.perf_counter() - start,
             error="".join(traceback.format_exception_only(error)).strip(),
         )
+    wall_time = time.perf_counter() - start
+    messages = []
+    for caught_warning in caught:
+        if not issubclass(caught_warning.category, UserWarning):  # not ours: pass it on
+            warnings.warn_explicit(
+                caught_warning.message,
+                caught_warning.category,
+                caught_warning.filename,
+                caught_warning.lineno,
+            )
+            continue
+        message = f"{caught_warning.category.__name__}: {caught_warning.message}"[:300]
+        if message not in messages and len(messages) < 5:
+            messages.append(message)
     return RunRecord.from_trace(
-        run_index, seed, trace, context.criterion, time.perf_counter() - start
+        run_index, seed, trace, context.criterion, wall_time, warnings=messages
     )
 
 
@@ -1019,6 +1068,8 @@ def run_campaign(
     scenario = _resolve_scenario(scenario_or_path)
     if horizon is not None:
         scenario = _with_fields(scenario, horizon=check_positive(horizon, "horizon"))
+    if callable(getattr(scenario, "validate", None)):
+        scenario.validate()  # fail before the first run, not in a worker
     _with_fields(scenario, seed=0)  # checks that the scenario has a seed field
     if campaign_seed is None:
         campaign_seed = scenario.seed

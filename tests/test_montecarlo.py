@@ -262,6 +262,33 @@ def test_scenario_seed_only_sets_the_default_campaign_seed(tmp_path):
     assert a.header["campaign_seed"] == 4
 
 
+def test_a_store_in_use_is_locked(tmp_path):
+    store = mc._Store(tmp_path / "c.jsonl")
+    try:
+        with pytest.raises(ValueError, match="in use by another running campaign"):
+            run_campaign(
+                ToyScenario(), runs=1, store=tmp_path / "c.jsonl", run_function=synthetic_run
+            )
+    finally:
+        store.close()
+    run_campaign(
+        ToyScenario(),
+        runs=1,
+        store=tmp_path / "c.jsonl",
+        run_function=synthetic_run,
+        progress=False,
+    )
+
+
+def test_replay_from_the_store_needs_the_run_function(tmp_path):
+    store = tmp_path / "c.jsonl"
+    run_campaign(
+        ToyScenario(seed=3), runs=2, store=store, run_function=synthetic_run, progress=False
+    )
+    with pytest.raises(ValueError, match="test_montecarlo:synthetic_run"):
+        load_campaign(store).replay(1)
+
+
 def test_one_and_two_workers_give_identical_records(tmp_path):
     kwargs = {"runs": 7, "run_function": synthetic_run, "progress": False}
     one = run_campaign(ToyScenario(seed=2), workers=1, store=tmp_path / "1.jsonl", **kwargs)
@@ -566,3 +593,86 @@ def test_law9_from_the_half_pi_ball_reaches_consensus(tmp_path):
     )
     assert summary.num_successes == 4, summary.to_table()
     assert all(0.0 < r.convergence_time < 20.0 for r in summary.records)
+
+
+# ------------------------------------------------------------------------------------------
+# End to end with the real simulate (Drake)
+
+REAL_SCENARIO = """
+name: montecarlo_test
+num_agents: 4
+seed: 17
+horizon: 4.0
+log_period: 0.1
+initial: {rotations: ball, max_angle: 1.5707963267948966, frame: formation_coordinates}
+formation: {kind: random}
+law: {kind: first_absolute}
+graph: {kind: random}
+"""
+
+
+def test_real_campaign_two_workers_end_to_end(tmp_path):
+    from drake_consensus.scenario import load_scenario
+
+    store = tmp_path / "real.jsonl"
+    summary = run_campaign(REAL_SCENARIO, runs=4, workers=2, store=store, progress=False)
+    assert [r.run_index for r in summary.records] == [0, 1, 2, 3]
+    assert summary.header["run_function"] == "drake_consensus.montecarlo:default_run_function"
+    assert summary.header["campaign_seed"] == 17
+    # The paper: from B_{pi/2} every run reaches consensus (of the G~).
+    assert summary.num_successes == 4, summary.to_table()
+    for record in summary.records:
+        assert record.final_time == pytest.approx(4.0)
+        assert record.initial_rotation_disagreement > 10 * record.final_rotation_disagreement
+    # Replaying run 2 alone with simulate gives the stored record.
+    scenario = load_scenario(REAL_SCENARIO)
+    result = replay_run(scenario, 17, 2)
+    assert result.times[-1] == pytest.approx(4.0)
+    replayed = mc.RunRecord.from_trace(
+        2,
+        derive_seed(17, 2),
+        mc.trace_from_result(result),
+        SuccessCriterion(),
+        0.0,
+        warnings=summary.records[2].warnings,
+    )
+    assert replayed == dataclasses.replace(summary.records[2], wall_time=0.0)
+    again = load_campaign(store).replay(2)  # from the stored scenario text
+    np.testing.assert_array_equal(again.poses, result.poses)
+    # Resuming the finished campaign runs nothing and changes nothing.
+    before = store.read_bytes()
+    again = run_campaign(load_scenario(REAL_SCENARIO), runs=4, store=store, progress=False)
+    assert store.read_bytes() == before and _outcomes(again) == _outcomes(summary)
+
+
+def test_real_cli_with_a_yaml_file(tmp_path, capsys):
+    path = tmp_path / "scenario.yaml"
+    path.write_text(REAL_SCENARIO.replace("initial: {rotations: ball", "initial: {rotations: haar"))
+    parser = mc.add_montecarlo_arguments(argparse.ArgumentParser())
+    out = tmp_path / "out"
+    args = parser.parse_args(
+        [
+            str(path),
+            "--runs",
+            "2",
+            "--horizon",
+            "1.0",
+            "--seed",
+            "5",
+            "--output",
+            str(out),
+            "--no-progress",
+        ]
+    )
+    assert mc.montecarlo_command(args) == 0
+    assert "/ 2" in capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["num_runs"] == 2 and summary["campaign_seed"] == 5
+    assert summary["horizon"] == 1.0
+    records = _run_lines(out / "campaign.jsonl")
+    assert [r["seed"] for r in records] == [derive_seed(5, 0), derive_seed(5, 1)]
+    # Haar initial rotations leave the region of the proposition: the warning is kept per run.
+    assert any("ScenarioWarning" in w for r in records for w in r["warnings"])
+    bad = parser.parse_args([str(tmp_path / "missing.yaml"), "--output", str(out)])
+    assert mc.montecarlo_command(bad) == 2
+    assert "scenario file not found" in capsys.readouterr().err
