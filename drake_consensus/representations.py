@@ -81,7 +81,11 @@ class Representation:
         y = self._check_vectors(y, closed=True)
         s = np.linalg.norm(y, axis=-1)
         theta = self.g_inverse(s)
-        return so3_exp((1.0 / self.g_over_theta(theta))[..., None] * y)
+        # x = theta y/|y|; not y / (g(theta)/theta), which recomputes g near the boundary
+        # (tan(theta/2) near pi loses 1e-13 for the Rodrigues parameters).
+        positive = s > 0
+        factor = np.where(positive, theta / np.where(positive, s, 1.0), 1.0 / self.g_prime(0.0))
+        return so3_exp(factor[..., None] * y)
 
     def jacobian(self, y) -> np.ndarray:
         """``L_y (..., 3, 3)`` with ``dy/dt = L_y omega`` for ``|y| < r'``.
