@@ -29,7 +29,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialForce, SpatialVelocity
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlant
-from pydrake.multibody.tree import RotationalInertia, SpatialInertia
+from pydrake.multibody.tree import BodyIndex, RotationalInertia, SpatialInertia
 from pydrake.systems.framework import LeafSystem
 
 from .._checks import as_float_array, check_poses, check_shape
@@ -90,7 +90,7 @@ class BodyWrenchToSpatialForces(LeafSystem):
 
     def __init__(self, *, body_indices):
         super().__init__()
-        self._body_indices = list(body_indices)
+        self._body_indices = [BodyIndex(int(b)) for b in body_indices]
         n = len(self._body_indices)
         self._n = n
         self._wrenches = self.DeclareVectorInputPort("wrenches", 6 * n)

@@ -7,7 +7,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from .._checks import as_float_array, check_nonnegative, check_poses, check_shape
 from ..dynamic_laws import _cross, check_inertia, check_masses
-from ..lie import make_pose, quaternion_multiply, quaternion_to_rotation, rotation_to_quaternion
+from ..lie import make_pose, quaternion_to_rotation, rotation_to_quaternion
 
 __all__ = ["RigidBodyAgent"]
 
@@ -126,16 +126,36 @@ class RigidBodyAgent(LeafSystem):
         output.SetFromVector(np.concatenate([x[4:7], x[10:13]]))
 
     def DoCalcTimeDerivatives(self, context, derivatives):
+        # Scalar arithmetic: for one body it is several times faster than small numpy calls.
         x = context.get_continuous_state_vector().CopyToVector()
-        q, omega, v = x[:4], x[4:7], x[10:13]
-        wrench = self._wrench.Eval(context)
-        tau, f = wrench[:3], wrench[3:]
-        q_dot = 0.5 * quaternion_multiply(q, np.array([0.0, omega[0], omega[1], omega[2]]))
-        q_dot += self._lambda * (1.0 - q @ q) * q
-        omega_dot = self._J_inv @ (tau - _cross(omega, self._J @ omega))
-        R = quaternion_to_rotation(q)
-        T_dot = R @ v
-        v_dot = f / self._m - _cross(omega, v)
+        qw, qx, qy, qz, wx, wy, wz, _, _, _, vx, vy, vz = x.tolist()
+        tau_f = self._wrench.Eval(context)
+        # dq/dt = q (x) [0, omega] / 2 + lambda (1 - |q|^2) q
+        s = self._lambda * (1.0 - (qw * qw + qx * qx + qy * qy + qz * qz))
+        q_dot = [
+            0.5 * (-qx * wx - qy * wy - qz * wz) + s * qw,
+            0.5 * (qw * wx + qy * wz - qz * wy) + s * qx,
+            0.5 * (qw * wy - qx * wz + qz * wx) + s * qy,
+            0.5 * (qw * wz + qx * wy - qy * wx) + s * qz,
+        ]
+        omega = x[4:7]
+        J_omega = self._J @ omega
+        omega_dot = self._J_inv @ (tau_f[:3] - _cross(omega, J_omega))
+        # dT/dt = R(q / |q|) v
+        n2 = qw * qw + qx * qx + qy * qy + qz * qz
+        w, a, b, c = qw, qx, qy, qz
+        k = 2.0 / n2
+        T_dot = [
+            (1 - k * (b * b + c * c)) * vx + k * (a * b - w * c) * vy + k * (a * c + w * b) * vz,
+            k * (a * b + w * c) * vx + (1 - k * (a * a + c * c)) * vy + k * (b * c - w * a) * vz,
+            k * (a * c - w * b) * vx + k * (b * c + w * a) * vy + (1 - k * (a * a + b * b)) * vz,
+        ]
+        m = self._m
+        v_dot = [
+            tau_f[3] / m - (wy * vz - wz * vy),
+            tau_f[4] / m - (wz * vx - wx * vz),
+            tau_f[5] / m - (wx * vy - wy * vx),
+        ]
         derivatives.get_mutable_vector().SetFromVector(
             np.concatenate([q_dot, omega_dot, T_dot, v_dot])
         )
