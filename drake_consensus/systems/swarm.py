@@ -56,30 +56,66 @@ TWIST_SIZE = 6
 # -- maths (numpy, batched over agents) ------------------------------------------------------
 
 
+def _quaternion_tables():
+    """Constant tables of the two bilinear maps of the kinematics.
+
+    ``R(q / |q|).ravel() = (q q^T).ravel() @ ROT / |q|^2`` (the homogeneous form of the
+    quaternion-to-rotation map, equal to ``lie.quaternion_to_rotation``) and
+    ``1/2 q (x) [0, omega] = (q omega^T).ravel() @ DQ`` (Hamilton product).
+    """
+    w, a, b, c = range(4)
+    rot = np.zeros((4, 4, 9))
+    # (row-major entry of R, [(sign, j, k), ...]) with R_e = sum sign q_j q_k
+    terms = {
+        0: [(1, w, w), (1, a, a), (-1, b, b), (-1, c, c)],
+        1: [(2, a, b), (-2, w, c)],
+        2: [(2, a, c), (2, w, b)],
+        3: [(2, a, b), (2, w, c)],
+        4: [(1, w, w), (-1, a, a), (1, b, b), (-1, c, c)],
+        5: [(2, b, c), (-2, w, a)],
+        6: [(2, a, c), (-2, w, b)],
+        7: [(2, b, c), (2, w, a)],
+        8: [(1, w, w), (-1, a, a), (-1, b, b), (1, c, c)],
+    }
+    for entry, products in terms.items():
+        for sign, j, k in products:
+            rot[j, k, entry] += sign
+    dq = np.zeros((4, 3, 4))
+    # q (x) [0, o] = [-a o0 - b o1 - c o2, w o0 + b o2 - c o1,
+    #                 w o1 - a o2 + c o0, w o2 + a o1 - b o0]
+    for row, products in enumerate(
+        [
+            [(-1, a, 0), (-1, b, 1), (-1, c, 2)],
+            [(1, w, 0), (1, b, 2), (-1, c, 1)],
+            [(1, w, 1), (-1, a, 2), (1, c, 0)],
+            [(1, w, 2), (1, a, 1), (-1, b, 0)],
+        ]
+    ):
+        for sign, j, k in products:
+            dq[j, k, row] += 0.5 * sign
+    return rot.reshape(16, 9), dq.reshape(12, 4)
+
+
+_ROT, _DQ = _quaternion_tables()
+
+
 def poses_from_kinematic_state(x: np.ndarray) -> np.ndarray:
     """The ``(n, 12)`` pose rows ``[R(q/|q|).ravel(), T]`` of kinematic states ``x (n, 7)``.
 
-    Unchecked fast path (the quaternion is normalized; a zero quaternion gives NaN).
+    Unchecked fast path (a zero quaternion gives NaN); equal to ``lie.quaternion_to_rotation``
+    to rounding.
     """
     q = x[:, :4]
-    q = q / np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]
-    w, a, b, c = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    out = np.empty((x.shape[0], POSE_SIZE))
-    out[:, 0] = 1.0 - 2.0 * (b * b + c * c)
-    out[:, 1] = 2.0 * (a * b - w * c)
-    out[:, 2] = 2.0 * (a * c + w * b)
-    out[:, 3] = 2.0 * (a * b + w * c)
-    out[:, 4] = 1.0 - 2.0 * (a * a + c * c)
-    out[:, 5] = 2.0 * (b * c - w * a)
-    out[:, 6] = 2.0 * (a * c - w * b)
-    out[:, 7] = 2.0 * (b * c + w * a)
-    out[:, 8] = 1.0 - 2.0 * (a * a + b * b)
+    n = q.shape[0]
+    out = np.empty((n, POSE_SIZE))
+    norm2 = (q * q).sum(axis=1)
+    np.divide((q[:, :, None] * q[:, None, :]).reshape(n, 16) @ _ROT, norm2[:, None], out[:, :9])
     out[:, 9:] = x[:, 4:]
     return out
 
 
 def kinematic_state_derivative(
-    x: np.ndarray, xi: np.ndarray, norm_stabilization: float = 1.0
+    x: np.ndarray, xi: np.ndarray, norm_stabilization: float = 1.0, poses: np.ndarray | None = None
 ) -> np.ndarray:
     """``dx/dt (n, 7)`` of kinematic states ``x = [q_wxyz, T] (n, 7)`` under twists ``xi (n, 6)``.
 
@@ -90,19 +126,19 @@ def kinematic_state_derivative(
 
     (Hamilton product; the second term, ``lambda = norm_stabilization``, makes ``|q| = 1``
     attracting without changing ``R(q/|q|)``): ``dG/dt = G xi^`` of docs/conventions.md.
-    Unchecked fast path.
+    ``poses`` may pass the ``(n, 12)`` rows of :func:`poses_from_kinematic_state` of ``x`` if
+    they are at hand. Unchecked fast path.
     """
     q = x[:, :4]
-    w, a, b, c = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    ox, oy, oz = xi[:, 0], xi[:, 1], xi[:, 2]
-    out = np.empty_like(x)
-    stabilise = norm_stabilization * (1.0 - np.einsum("ij,ij->i", q, q))
-    out[:, 0] = 0.5 * (-a * ox - b * oy - c * oz) + stabilise * w
-    out[:, 1] = 0.5 * (w * ox + b * oz - c * oy) + stabilise * a
-    out[:, 2] = 0.5 * (w * oy - a * oz + c * ox) + stabilise * b
-    out[:, 3] = 0.5 * (w * oz + a * oy - b * ox) + stabilise * c
-    R = poses_from_kinematic_state(x)[:, :9].reshape(-1, 3, 3)
-    out[:, 4:] = np.einsum("nij,nj->ni", R, xi[:, 3:])
+    n = q.shape[0]
+    if poses is None:
+        poses = poses_from_kinematic_state(x)
+    out = np.empty((n, STATE_SIZE))
+    out[:, :4] = (q[:, :, None] * xi[:, None, :3]).reshape(n, 12) @ _DQ
+    if norm_stabilization != 0.0:
+        out[:, :4] += (norm_stabilization * (1.0 - (q * q).sum(axis=1)))[:, None] * q
+    R = poses[:, :9].reshape(n, 3, 3)
+    out[:, 4:] = (R @ xi[:, 3:, None])[:, :, 0]
     return out
 
 
@@ -200,7 +236,9 @@ class KinematicSwarm(LeafSystem):
     def DoCalcTimeDerivatives(self, context, derivatives) -> None:
         x = context.get_continuous_state_vector().CopyToVector().reshape(-1, STATE_SIZE)
         xi = self._twists.Eval(context).reshape(-1, TWIST_SIZE)
-        x_dot = kinematic_state_derivative(x, xi, self._lambda)
+        # The pose output is cached in this context (the controller has just read it).
+        poses = self._poses.Eval(context).reshape(-1, POSE_SIZE)
+        x_dot = kinematic_state_derivative(x, xi, self._lambda, poses)
         derivatives.get_mutable_vector().SetFromVector(x_dot.ravel())
 
 
