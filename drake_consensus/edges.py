@@ -61,7 +61,9 @@ class EdgeList:
                 raise ValueError(f"A must be a square (n, n) adjacency matrix, got shape {A.shape}")
             if np.any(A < 0):
                 i, j = np.argwhere(A < 0)[0]
-                raise ValueError(f"A must have non-negative weights, but a_{i}{j} = {A[i, j]!r}")
+                raise ValueError(
+                    f"A must have non-negative weights, but A[{i}, {j}] = {float(A[i, j])!r}"
+                )
         else:
             A = np.asarray(A, dtype=float)
         n = A.shape[0]
@@ -84,12 +86,7 @@ class EdgeList:
 
         ``values (m, ...)`` -> ``(n, ...)``; rows of agents without edges are zero.
         """
-        values = np.asarray(values)
-        if values.ndim == 0 or values.shape[0] != self.num_edges:
-            raise ValueError(
-                f"values must have one entry per edge on the leading axis ({self.num_edges} "
-                f"edges), got shape {values.shape}"
-            )
+        values = self._check_values(values)
         n = self.num_agents
         out = np.zeros((n, *values.shape[1:]), dtype=values.dtype)
         if self.num_edges == 0:
@@ -101,9 +98,18 @@ class EdgeList:
 
     def weighted_sum(self, values: np.ndarray) -> np.ndarray:
         """``out[i] = sum_j a_ij values[e]`` for per-edge ``values (m, ...)``."""
-        values = np.asarray(values)
+        values = self._check_values(values)
         w = self.weights.reshape((-1,) + (1,) * (values.ndim - 1))
         return self.sum_by_receiver(w * values)
+
+    def _check_values(self, values) -> np.ndarray:
+        values = np.asarray(values)
+        if values.ndim == 0 or values.shape[0] != self.num_edges:
+            raise ValueError(
+                f"values must have one entry per edge on the leading axis ({self.num_edges} "
+                f"edges), got shape {values.shape}"
+            )
+        return values
 
     def degrees(self) -> np.ndarray:
         """Row sums ``d_i = sum_j a_ij`` ``(n,)`` (the D of the Laplacian D - A)."""

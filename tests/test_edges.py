@@ -1,0 +1,133 @@
+"""Tests of drake_consensus.edges.EdgeList against dense adjacency computations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from drake_consensus.edges import EdgeList
+
+
+def _random_adjacency(rng, n, density=0.4, empty_rows=()):
+    A = rng.uniform(0.1, 2.0, (n, n)) * (rng.uniform(size=(n, n)) < density)
+    A[np.arange(n), np.arange(n)] = 1.0  # self-loops, as the conventions require
+    A[list(empty_rows)] = 0.0  # rows without edges still have to work
+    return A
+
+
+@pytest.mark.parametrize("n", [1, 2, 5, 30])
+def test_from_adjacency_structure(n, rng):
+    A = _random_adjacency(rng, n, empty_rows=[0] if n > 1 else [])
+    edges = EdgeList.from_adjacency(A)
+    assert edges.num_agents == n
+    assert edges.num_edges == np.count_nonzero(A)
+    assert np.all(np.diff(edges.receivers) >= 0)  # sorted by receiver (CSR)
+    np.testing.assert_array_equal(A[edges.receivers, edges.senders], edges.weights)
+    assert np.all(edges.weights > 0)
+    np.testing.assert_array_equal(edges.to_adjacency(), A)  # round trip
+    # row_starts delimits each receiver's edges
+    assert edges.row_starts.shape == (n + 1,)
+    for i in range(n):
+        sl = slice(edges.row_starts[i], edges.row_starts[i + 1])
+        assert np.all(edges.receivers[sl] == i)
+        np.testing.assert_array_equal(edges.senders[sl], np.flatnonzero(A[i]))
+    np.testing.assert_array_equal(
+        edges.agents(), np.flatnonzero((A > 0).any(axis=0) | (A > 0).any(axis=1))
+    )
+
+
+@pytest.mark.parametrize("trailing", [(), (3,), (3, 3), (2, 4, 1)])
+def test_weighted_sum_is_A_times_X(trailing, rng):
+    n = 12
+    A = _random_adjacency(rng, n, empty_rows=[3, 7])
+    edges = EdgeList.from_adjacency(A)
+    X = rng.standard_normal((n, *trailing))
+    # sum_j a_ij X_j = (A @ X)_i
+    expected = np.tensordot(A, X, axes=(1, 0))
+    np.testing.assert_allclose(edges.weighted_sum(X[edges.senders]), expected, atol=1e-14)
+    # sum_j a_ij (X_j - X_i) = -(L X)_i with L = D - A
+    L = np.diag(A.sum(axis=1)) - A
+    diff = X[edges.senders] - X[edges.receivers]
+    np.testing.assert_allclose(
+        edges.weighted_sum(diff), -np.tensordot(L, X, axes=(1, 0)), atol=1e-14
+    )
+    # unweighted per-receiver sums against a loop
+    values = rng.standard_normal((edges.num_edges, *trailing))
+    loop = np.zeros((n, *trailing))
+    for e in range(edges.num_edges):
+        loop[edges.receivers[e]] += values[e]
+    np.testing.assert_allclose(edges.sum_by_receiver(values), loop, atol=1e-14)
+
+
+def test_degrees_are_row_sums(rng):
+    A = _random_adjacency(rng, 9, empty_rows=[2])
+    edges = EdgeList.from_adjacency(A)
+    np.testing.assert_allclose(edges.degrees(), A.sum(axis=1), atol=1e-15)
+    assert edges.degrees()[2] == 0.0
+
+
+def test_receivers_subset(rng):
+    n = 8
+    A = _random_adjacency(rng, n)
+    for receivers in ([3], [0, 5, 7], np.array([6, 1]), 4, []):
+        edges = EdgeList.from_adjacency(A, receivers)
+        selected = np.zeros(n, dtype=bool)
+        selected[np.atleast_1d(receivers).astype(int)] = True
+        expected = np.where(selected[:, None], A, 0.0)
+        np.testing.assert_array_equal(edges.to_adjacency(), expected)
+        assert set(edges.receivers.tolist()) <= set(np.atleast_1d(receivers).tolist())
+        # rows of the other agents are zero, those of the receivers as for the full list
+        X = rng.standard_normal((n, 3))
+        np.testing.assert_allclose(edges.weighted_sum(X[edges.senders]), expected @ X, atol=1e-14)
+        np.testing.assert_allclose(edges.degrees(), expected.sum(axis=1), atol=1e-15)
+    # float indices that are integers are accepted
+    np.testing.assert_array_equal(
+        EdgeList.from_adjacency(A, [2.0]).to_adjacency(),
+        EdgeList.from_adjacency(A, [2]).to_adjacency(),
+    )
+
+
+def test_zero_edges(rng):
+    for A in (np.zeros((4, 4)), np.zeros((0, 0))):
+        edges = EdgeList.from_adjacency(A)
+        n = A.shape[0]
+        assert edges.num_edges == 0
+        np.testing.assert_array_equal(edges.row_starts, np.zeros(n + 1))
+        np.testing.assert_array_equal(edges.weighted_sum(np.zeros((0, 3, 3))), np.zeros((n, 3, 3)))
+        np.testing.assert_array_equal(edges.sum_by_receiver(np.zeros(0)), np.zeros(n))
+        np.testing.assert_array_equal(edges.degrees(), np.zeros(n))
+        np.testing.assert_array_equal(edges.to_adjacency(), A)
+        assert edges.agents().size == 0
+
+
+def test_unchecked_matches_checked(rng):
+    A = _random_adjacency(rng, 6)
+    checked = EdgeList.from_adjacency(A)
+    unchecked = EdgeList.from_adjacency(A, check=False)
+    for field in ("receivers", "senders", "weights", "row_starts"):
+        np.testing.assert_array_equal(getattr(checked, field), getattr(unchecked, field))
+
+
+def test_errors(rng):
+    with pytest.raises(
+        ValueError, match=r"A must be a square \(n, n\) adjacency matrix, got shape \(2, 3\)"
+    ):
+        EdgeList.from_adjacency(np.ones((2, 3)))
+    with pytest.raises(ValueError, match=r"A must be a square .* got shape \(4,\)"):
+        EdgeList.from_adjacency(np.ones(4))
+    A = np.eye(3)
+    A[1, 2] = -0.5
+    with pytest.raises(ValueError, match=r"A must have non-negative weights, but A\[1, 2\] = -0.5"):
+        EdgeList.from_adjacency(A)
+    with pytest.raises(ValueError, match=r"A must be finite, but entry \(0, 1\) is nan"):
+        EdgeList.from_adjacency([[1, np.nan], [0, 1]])
+    for bad in ([-1], [3], [0.5], ["a"]):
+        with pytest.raises(ValueError, match="receivers must be"):
+            EdgeList.from_adjacency(np.eye(3), bad)
+    edges = EdgeList.from_adjacency(_random_adjacency(rng, 5))
+    with pytest.raises(
+        ValueError, match=rf"values must have one entry per edge .*\({edges.num_edges} edges\)"
+    ):
+        edges.sum_by_receiver(np.zeros(edges.num_edges + 1))
+    with pytest.raises(ValueError, match="values must have one entry per edge"):
+        edges.weighted_sum(np.float64(1.0))
