@@ -590,7 +590,7 @@ class CampaignSummary:
             return "\n".join([*lines, "no runs"])
         level = f"{100 * self.confidence:g} %"
         lines.append(
-            f"  {'successes':<34}{self.num_successes} / {self.num_runs} "
+            f"  {'successes':<42}{self.num_successes} / {self.num_runs} "
             f"({100 * self.success_rate:.2f} %)"
         )
         for method in (
@@ -600,14 +600,14 @@ class CampaignSummary:
             low, high = self.success_interval(method)
             mark = " (default)" if method == self.interval_method else ""
             label = f"{level} interval, {method}{mark}"
-            lines.append(f"  {label:<34}[{100 * low:.2f} %, {100 * high:.2f} %]")
+            lines.append(f"  {label:<42}[{100 * low:.2f} %, {100 * high:.2f} %]")
         failures = ", ".join(f"{k} {v}" for k, v in self.failure_counts.items()) or "none"
-        lines.append(f"  {'failures':<34}{failures}")
+        lines.append(f"  {'failures':<42}{failures}")
         warned = sum(bool(record.warnings) for record in self.records)
         if warned:
-            lines.append(f"  {'runs with warnings':<34}{warned}")
+            lines.append(f"  {'runs with warnings':<42}{warned}")
         if self.missing_runs:
-            lines.append(f"  {'missing run indices':<34}{list(self.missing_runs)[:10]}")
+            lines.append(f"  {'missing run indices':<42}{list(self.missing_runs)[:10]}")
         for label, name, success_only in (
             ("final rotation disagreement (rad)", "final_rotation_disagreement", False),
             ("final translation disagr. (m)", "final_translation_disagreement", False),
@@ -620,7 +620,7 @@ class CampaignSummary:
                 if s["count"] == 0
                 else f"median {s['median']:.3g}, 90 % {s['p90']:.3g}, max {s['max']:.3g}"
             )
-            lines.append(f"  {label:<34}{text}")
+            lines.append(f"  {label:<42}{text}")
         return "\n".join(lines)
 
     def plot(self, path) -> Path:
@@ -633,32 +633,34 @@ class CampaignSummary:
         FigureCanvasAgg(figure)
         left, right = figure.subplots(1, 2)
         tolerance = (self.header.get("criterion") or {}).get("rotation_tolerance")
-        for success, color, label in (
-            (True, "tab:green", "consensus"),
-            (False, "tab:red", "no consensus"),
-        ):
-            values = [
-                r.final_rotation_disagreement
-                for r in self.records
-                if r.success == success and r.final_rotation_disagreement is not None
-            ]
-            if values:
-                left.hist(
-                    np.log10(np.maximum(values, 1e-16)),
-                    bins=30,
-                    color=color,
-                    alpha=0.7,
-                    label=f"{label} ({len(values)})",
-                )
+        groups = {"consensus": [], **{name: [] for name in FAILURE_CLASSES}}
+        for record in self.records:
+            if record.final_rotation_disagreement is not None:
+                key = "consensus" if record.success else (record.failure_class or "other")
+                groups[key].append(math.log10(max(record.final_rotation_disagreement, 1e-16)))
+        groups = {name: values for name, values in groups.items() if values}
+        if groups:  # one stacked histogram on common bins, a colour per outcome
+            everything = np.concatenate([np.asarray(v) for v in groups.values()])
+            bins = np.linspace(min(everything.min(), -16.0), max(everything.max(), 1.0), 41)
+            colors = {"consensus": "tab:green", "stalled_antipodal": "tab:red",
+                      "stalled": "tab:orange", "slow": "tab:olive", "diverged": "tab:purple",
+                      "other": "tab:gray", "error": "k"}  # fmt: skip
+            left.hist(
+                list(groups.values()),
+                bins=bins,
+                stacked=True,
+                color=[colors[name] for name in groups],
+                label=[f"{name} ({len(values)})" for name, values in groups.items()],
+            )
         if tolerance:
-            left.axvline(np.log10(tolerance), color="k", linestyle="--", label="tolerance")
+            left.axvline(math.log10(tolerance), color="k", linestyle="--", label="tolerance")
         left.set_xlabel(r"$\log_{10}$ final max geodesic disagreement of $\tilde R_i$ (rad)")
         left.set_ylabel("runs")
-        left.legend(loc="upper center")
+        left.legend(loc="upper center", fontsize="small")
         times = self._values("convergence_time", success_only=True)
         if times.size:
-            right.hist(times, bins=30, color="tab:blue")
-        right.set_xlabel("convergence time (s)")
+            right.hist(times, bins=30, color="tab:green")
+        right.set_xlabel("convergence time of the runs that reached consensus (s)")
         right.set_ylabel("runs")
         low, high = self.success_interval() if self.records else (math.nan, math.nan)
         figure.suptitle(

@@ -586,7 +586,6 @@ def test_law9_from_the_half_pi_ball_reaches_consensus(tmp_path):
     summary = run_campaign(
         ToyScenario(seed=2024, horizon=20.0, max_angle=math.pi / 2),
         runs=4,
-        workers=2,
         store=tmp_path / "c.jsonl",
         run_function=law9_run,
         progress=False,
