@@ -245,8 +245,9 @@ class SuccessCriterion:
     and far from every non-consensus equilibrium (O(1) rad apart), yet well above the error of
     the integrator (accuracy 1e-6), so the count does not hinge on the tolerance when the
     horizon is long enough for the exponential convergence. With **noisy** measurements the
-    disagreement settles at a noise floor instead of zero: raise the tolerances above it
-    (e.g. 0.2 rad and 0.2 m for magnitude-0.1 noise).
+    disagreement settles at a noise floor instead of zero: raise the tolerances above it. For
+    the paper's noisy experiment (additive noise of magnitude 0.1, sampling and switching at
+    10 Hz, 5 agents) we measured a floor of about 0.2 rad and 0.3 m, so e.g. 0.5 rad and 0.5 m.
 
     Attributes:
         rotation_tolerance: radians, > 0.
