@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
@@ -307,6 +309,29 @@ def test_scenario_forms_agree(measurement):
     scenario.law = LAWS["(10)"] if "noise" in measurement else LAWS["(9)"]
     for key, value in MEASUREMENTS[measurement].items():
         setattr(scenario.measurement, key, value)
+    per_agent = _scenario_logs(scenario, builders._build_kinematic_per_agent)
+    swarm = _scenario_logs(scenario, build_swarm_diagram)
+    assert per_agent.keys() == swarm.keys()
+    for key in per_agent:
+        assert per_agent[key].shape == swarm[key].shape, key
+        assert np.abs(per_agent[key] - swarm[key]).max() <= 1e-9, key
+
+
+DIAGRAMS = sorted((Path(__file__).resolve().parents[1] / "diagrams").glob("*.yaml"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", DIAGRAMS, ids=[p.stem for p in DIAGRAMS])
+def test_every_experiment_in_diagrams_agrees_across_forms(path):
+    """Same scenario, same numbers (first 3 s of each experiment; the full runs: bench/README)."""
+    from drake_consensus import builders
+    from drake_consensus.scenario import load_scenario
+    from drake_consensus.systems.swarm import build_swarm_diagram
+
+    scenario = load_scenario(str(path))
+    if scenario.level != "kinematic":
+        pytest.skip("the swarm form is kinematic only")
+    scenario.horizon = min(scenario.horizon, 3.0)
     per_agent = _scenario_logs(scenario, builders._build_kinematic_per_agent)
     swarm = _scenario_logs(scenario, build_swarm_diagram)
     assert per_agent.keys() == swarm.keys()
