@@ -28,7 +28,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ._checks import as_float_array, check_rotations, check_trailing_shape
-from .lie import hat, rotation_to_quaternion, so3_exp, so3_log
+from .lie import hat, rotation_to_quaternion, so3_angle, so3_exp, so3_log
 
 __all__ = ["REPRESENTATIONS", "Representation", "get_representation"]
 
@@ -144,7 +144,7 @@ class Representation:
             bound = float("nan")
         if not (0.0 < bound <= np.pi):
             raise ValueError(f"radius must be in (0, pi], got {radius!r}")
-        return np.linalg.norm(so3_log(R, check=False), axis=-1) < bound
+        return so3_angle(R, check=False) < bound
 
     def _check_vectors(self, y, *, closed: bool) -> np.ndarray:
         y = as_float_array(y, "y")
