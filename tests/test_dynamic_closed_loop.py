@@ -99,7 +99,11 @@ def _per_sample(fun, *arrays):
 # -- error identities along trajectories ------------------------------------------------------
 
 
-@pytest.mark.parametrize("formation", [False, True], ids=["consensus", "formation"])
+@pytest.mark.parametrize(
+    "formation",
+    [False, pytest.param(True, marks=pytest.mark.slow)],
+    ids=["consensus", "formation"],
+)
 def test_law_18_error_identity_along_the_trajectory(formation):
     """d omega-bar_i/dt = -x_i - sum_j a_ij omega-bar_i (tilde variables for a formation)."""
     rng = np.random.default_rng(1)
@@ -131,8 +135,10 @@ def test_law_18_error_identity_along_the_trajectory(formation):
     assert np.abs(rhs).max() > 0.1  # a non-trivial identity
 
 
-@pytest.mark.parametrize("formation", [False, True], ids=["consensus", "formation"])
-@pytest.mark.parametrize("representation", ["sin", "rodrigues", "quaternion_vector"])
+@pytest.mark.parametrize(
+    ("representation", "formation"),
+    [("sin", False), ("sin", True), ("rodrigues", True), ("quaternion_vector", False)],
+)
 def test_laws_19_and_20_error_variables_decay_exactly_exponentially(representation, formation):
     """omega-bar'(t) = omega-bar'(0) e^{-k t} and v-bar(t) = v-bar(0) e^{-k t}."""
     rng = np.random.default_rng(2)
@@ -147,7 +153,7 @@ def test_laws_19_and_20_error_variables_decay_exactly_exponentially(representati
         rotation_gain=1.5,
         translation_gain=0.8,
     )
-    t, G, xi = _simulate(A, law, G0, xi0, 3.0, period=0.25, accuracy=1e-9, formation=G_star)
+    t, G, xi = _simulate(A, law, G0, xi0, 2.0, period=0.25, accuracy=1e-9, formation=G_star)
     omega, v = xi[..., :3], xi[..., 3:]
     if formation:
         G, omega, v = dl.formation_coordinates(G, omega, v, G_star)

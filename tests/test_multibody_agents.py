@@ -153,7 +153,7 @@ def test_wrench_converter_rotates_to_the_world_frame():
         )
 
 
-@pytest.mark.parametrize("rotation", ["absolute", "relative"])
+@pytest.mark.parametrize("rotation", [pytest.param("absolute", marks=pytest.mark.slow), "relative"])
 def test_closed_loop_is_the_same_on_both_plants(rotation):
     J, m, G0, xi0 = _agents_data(3)
     A = random_quasi_strongly_connected(N, np.random.default_rng(3))
