@@ -1,24 +1,53 @@
-"""Drake leaf systems of drake_consensus (per-agent form).
+"""Drake leaf systems of drake_consensus.
 
 Thin adapters over the maths core; port layouts in docs/architecture.md and
 :mod:`drake_consensus.layout`.
+
+Kinematic level, per-agent form:
 
 - :class:`KinematicAgent`, :class:`SampledKinematicAgent`: ``twist`` (6) -> ``pose`` (12).
 - :class:`ConsensusController`: ``poses`` (12 n), ``adjacency`` (n * n) -> ``twist`` (6).
 - :class:`SwitchingTopology`: -> ``adjacency`` (n * n), switched exactly at the schedule's times.
 - :class:`NoisyPoseSampler`: ``poses`` (12 n) -> ``measured_poses`` (12 n), sampled and noisy.
+
+Kinematic level, swarm (vectorized) form: :class:`KinematicSwarm`,
+:class:`SampledKinematicSwarm`, :class:`SwarmConsensusController`.
+
+Dynamic level: :class:`RigidBodyAgent` (``wrench`` (6) -> ``pose`` (12), ``velocity`` (6)),
+:class:`TorqueForceController`, and Drake's MultibodyPlant as an alternative plant
+(:func:`AddMultibodyAgents`, :class:`BodyWrenchToSpatialForces`, :class:`MultibodyStateToBuses`).
 """
 
 from .consensus_controller import ConsensusController
 from .kinematic_agent import KinematicAgent, SampledKinematicAgent
 from .measurement import NOISE_MODELS, NoisyPoseSampler
+from .multibody_agents import (
+    AddMultibodyAgents,
+    BodyWrenchToSpatialForces,
+    MultibodyAgents,
+    MultibodyStateToBuses,
+    check_physical_inertia,
+)
+from .rigid_body_agent import RigidBodyAgent
+from .swarm import KinematicSwarm, SampledKinematicSwarm, SwarmConsensusController
 from .switching_topology import SwitchingTopology
+from .torque_force_controller import TorqueForceController
 
 __all__ = [
     "NOISE_MODELS",
+    "AddMultibodyAgents",
+    "BodyWrenchToSpatialForces",
     "ConsensusController",
     "KinematicAgent",
+    "KinematicSwarm",
+    "MultibodyAgents",
+    "MultibodyStateToBuses",
     "NoisyPoseSampler",
+    "RigidBodyAgent",
     "SampledKinematicAgent",
+    "SampledKinematicSwarm",
+    "SwarmConsensusController",
     "SwitchingTopology",
+    "TorqueForceController",
+    "check_physical_inertia",
 ]
