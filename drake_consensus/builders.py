@@ -7,11 +7,11 @@ paper, per-agent form::
     agent_i (pose, 12) --> pose_bus (12 n) --> measurement --> controller_i (poses) --+
        ^                      |                                topology (adjacency) --+
        +------- twist (6) ----+------------------------------- controller_i (twist) <-+
-                              +--> pose_logger (VectorLogSink)
+                              +--> poses_logger (VectorLogSink)
 
 System names (``agent_0``, ``controller_0``, ``topology``, ``measurement``, ``pose_bus``,
-``twist_bus``, ``pose_logger``, ...) make the Graphviz drawing (``drake-consensus draw``)
-readable and are stable: tests and tools may look systems up by name.
+``twist_bus``, ``poses_logger``, ``twists_logger``, ...) make the Graphviz drawing
+(``drake-consensus draw``) readable and are stable: tests and tools may look systems up by name.
 
 Port layouts: docs/architecture.md. Measurement semantics:
 
@@ -67,6 +67,8 @@ class BuiltDiagram:
         handles: the added systems by role (``"agents"``, ``"controllers"`` lists;
             ``"topology"``, ``"measurement"``, ``"pose_bus"``, ``"twist_bus"``).
         scenario: the (validated) scenario, or None when built by hand.
+        set_initial_state: optional ``f(root_context)`` writing initial conditions that are not
+            model values (MultibodyPlant velocities); :func:`simulation.simulate` calls it.
     """
 
     diagram: typing.Any
@@ -74,6 +76,7 @@ class BuiltDiagram:
     loggers: dict
     handles: dict
     scenario: Scenario | None = None
+    set_initial_state: typing.Callable | None = None
 
 
 def _check_builder(builder):
@@ -304,7 +307,7 @@ def build_diagram(scenario: Scenario, *, realization: Realization | None = None)
             return _build_kinematic_per_agent(scenario, realization)
         return _build_kinematic_swarm(scenario, realization)
     if scenario.form == "swarm":
-        raise NotImplementedError("form 'swarm' is only available on the kinematic level")
+        raise ValueError("form: 'swarm' is only available on the kinematic level")
     return _build_dynamic(scenario, realization)
 
 
@@ -376,26 +379,19 @@ def _build_kinematic_per_agent(scenario: Scenario, realization: Realization) -> 
 
 
 def _build_kinematic_swarm(scenario: Scenario, realization: Realization) -> BuiltDiagram:
-    """Extension point for ``form: swarm`` (vectorized systems of ``systems/swarm.py``).
+    """``form: swarm``: the vectorized systems (``systems.swarm.build_swarm_diagram``).
 
-    Expected to build ``KinematicSwarm`` (or ``SampledKinematicSwarm``) + measurement +
-    ``SwarmConsensusController`` + topology and return a :class:`BuiltDiagram` with the same
-    logger keys (``"poses"``, ``"twists"``, ``"measured_poses"``) as the per-agent form.
+    Same topology, measurement and logger blocks (and logger keys) as the per-agent form, with
+    one ``KinematicSwarm`` and one ``SwarmConsensusController`` in place of the per-agent blocks.
     """
-    raise NotImplementedError(
-        "form 'swarm' is not available yet: drake_consensus.builders._build_kinematic_swarm "
-        "is the extension point for the vectorized systems (use form: per_agent meanwhile)"
-    )
+    from .systems.swarm import build_swarm_diagram
+
+    return build_swarm_diagram(scenario, realization)
 
 
 def _build_dynamic(scenario: Scenario, realization: Realization) -> BuiltDiagram:
-    """The dynamic level through ``dynamic_builders.build_dynamic_diagram``."""
-    try:
-        from .dynamic_builders import build_dynamic_diagram
-    except ImportError:
-        raise NotImplementedError(
-            "level 'dynamic' is not available yet (drake_consensus.dynamic_builders is missing)"
-        ) from None
+    """The dynamic level through ``dynamic_builders.build_dynamic_diagram`` (fixed graphs)."""
+    from .dynamic_builders import build_dynamic_diagram
     from .scenario import _inertias, _masses
 
     if realization.schedule.num_switches:
@@ -403,7 +399,7 @@ def _build_dynamic(scenario: Scenario, realization: Realization) -> BuiltDiagram
             "graph: the dynamic level supports fixed graphs only (got a switching graph of kind "
             f"{scenario.graph.kind!r})"
         )
-    diagram, handles = build_dynamic_diagram(
+    diagram, dynamic = build_dynamic_diagram(
         adjacency=realization.initial_adjacency,
         law=scenario.dynamic.law,
         inertias=_inertias(scenario),
@@ -414,13 +410,9 @@ def _build_dynamic(scenario: Scenario, realization: Realization) -> BuiltDiagram
         plant=scenario.dynamic.plant,
         log_period=scenario.log_period,
     )
-    handles = dict(handles) if isinstance(handles, dict) else {"handles": handles}
-    loggers = {}
-    for key in ("poses", "velocities", "twists"):
-        for name in (f"{key}_logger", key):
-            if name in handles:
-                loggers[key] = handles[name]
-                break
-    if "loggers" in handles and isinstance(handles["loggers"], dict):
-        loggers.update(handles["loggers"])
-    return BuiltDiagram(diagram, realization, loggers, handles, scenario)
+    diagram.set_name(scenario.name)
+    loggers = {"poses": dynamic.pose_logger, "velocities": dynamic.velocity_logger}
+    handles = dict(agents=dynamic.agents, controllers=dynamic.controllers, dynamic=dynamic)
+    return BuiltDiagram(
+        diagram, realization, loggers, handles, scenario, set_initial_state=dynamic.SetInitialState
+    )

@@ -351,6 +351,8 @@ def _validate(s: Scenario) -> None:
         raise ValueError(f"seed: expected a non-negative integer, got {s.seed!r}")
     _choice("level", s.level, LEVELS)
     _choice("form", s.form, FORMS)
+    if s.level == "dynamic" and s.form == "swarm":
+        raise ValueError("form: 'swarm' is only available on the kinematic level")
     horizon = _number("horizon", s.horizon, positive=True)
     _number("log_period", s.log_period, positive=True, upper=horizon)
 
@@ -478,7 +480,16 @@ def _validate(s: Scenario) -> None:
         try:
             d.law.validate()
         except ValueError as error:
-            raise ValueError(f"dynamic.law: {error}") from None
+            message = str(error)
+            message = (
+                f"dynamic.{message}" if message.startswith("law.") else f"dynamic.law: {message}"
+            )
+            raise ValueError(message) from None
+        if s.graph.kind in ("switching_random", "schedule"):
+            raise ValueError(
+                f"graph.kind: {s.graph.kind!r} switches, but the dynamic level supports fixed "
+                "graphs only"
+            )
         _choice("dynamic.plant", d.plant, PLANTS)
         _inertias(s)
         _masses(s)

@@ -78,6 +78,8 @@ def simulate(scenario_or_built, *, horizon: float | None = None) -> SimulationRe
     start = time.perf_counter()
     simulator = make_simulator(built, scenario)
     context = simulator.get_mutable_context()
+    if built.set_initial_state is not None:
+        built.set_initial_state(context)
     simulator.Initialize()
     end_time = horizon * (1.0 + HORIZON_SLACK) + HORIZON_SLACK
     simulator.AdvanceTo(end_time)
