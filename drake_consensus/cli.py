@@ -78,8 +78,9 @@ def _add_lazy(subparsers, name):
     except (ImportError, AttributeError) as error:
         reason = f"{module_name}.{add_name}/{command_name}: {error}"
         p = subparsers.add_parser(name, help=f"{help_text} (not available yet)", add_help=False)
-        p.add_argument("rest", nargs=argparse.REMAINDER)
-        p.set_defaults(func=lambda args, reason=reason, name=name: _unavailable(name, reason))
+        p.set_defaults(
+            func=lambda args, reason=reason, name=name: _unavailable(name, reason), placeholder=True
+        )
         return
     p = subparsers.add_parser(name, help=help_text)
     add(p)
@@ -208,7 +209,9 @@ def _draw_command(args) -> int:
 def main(argv=None) -> int:
     """Entry point of ``drake-consensus``; returns the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, unknown = parser.parse_known_args(argv)
+    if unknown and not getattr(args, "placeholder", False):
+        parser.error(f"unrecognized arguments: {' '.join(unknown)}")
     try:
         code = args.func(args)
     except _UsageError as error:

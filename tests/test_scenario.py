@@ -1,0 +1,323 @@
+"""Scenario schema: YAML round trip, every error with its key path, independent random streams."""
+
+import dataclasses
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from drake_consensus import graphs
+from drake_consensus.laws import LawSpec
+from drake_consensus.lie import make_pose, so3_angle
+from drake_consensus.scenario import (
+    AgentSignal,
+    Graph,
+    Initial,
+    Scenario,
+    ScenarioWarning,
+    dump_scenario,
+    load_scenario,
+    realize,
+)
+
+
+def _quiet_realize(s):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ScenarioWarning)
+        return realize(s)
+
+
+def test_defaults_validate_and_round_trip():
+    s = Scenario()
+    assert s.validate() is s
+    text = dump_scenario(s)
+    assert "publish_every_time_step" not in text  # portable between drake 1.51 and 1.58
+    assert dump_scenario(load_scenario(text)) == text
+
+
+def test_round_trip_with_arrays_and_signals(tmp_path):
+    n = 3
+    poses = [make_pose(np.eye(3), [i, 0.0, 0.0]) for i in range(n)]
+    A = graphs.path_graph(n)
+    s = Scenario(
+        name="rt",
+        num_agents=n,
+        seed=7,
+        initial=Initial(rotations="explicit", translations="explicit", poses=poses),
+        graph=Graph(
+            kind="schedule",
+            signals=[
+                AgentSignal(times=np.array([0.0, 0.5]), rows=np.stack([A[i], np.eye(n)[i]]))
+                for i in range(n)
+            ],
+        ),
+    )
+    path = tmp_path / "s.yaml"
+    dump_scenario(s, path)
+    back = load_scenario(path)
+    assert dump_scenario(back) == dump_scenario(s)
+    np.testing.assert_array_equal(back.initial.poses[2], poses[2])
+    r = realize(back)
+    np.testing.assert_array_equal(r.initial_poses, np.stack(poses))
+    np.testing.assert_array_equal(r.schedule.adjacency_at(0.0), A)
+    np.testing.assert_array_equal(r.schedule.adjacency_at(0.5), np.eye(n))
+
+
+def test_overrides_dotted_and_yaml():
+    s = load_scenario(
+        "seed: 1", overrides={"seed": 4, "law.kind": "first_relative", "graph.density": 0.25}
+    )
+    assert (s.seed, s.law.kind, s.graph.density) == (4, "first_relative", 0.25)
+    s = load_scenario("seed: 1", overrides="horizon: 3.5")
+    assert s.horizon == 3.5
+    with pytest.raises(ValueError, match=r"overrides.*unknown to the schema"):
+        load_scenario("seed: 1", overrides={"law.knd": "x"})
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("sed: 1", r"<text>: invalid scenario: .*\['sed'\] were unknown"),
+        ("graph: {kind: rnd}", r"graph.kind: 'rnd' is not one of \['fixed', 'complete'"),
+        ("level: quantum", r"level: 'quantum' is not one of"),
+        ("form: blob", r"form: 'blob' is not one of"),
+        ("horizon: -1.0", r"horizon: expected a positive number, got -1.0"),
+        ("horizon: .nan", r"horizon: expected a finite number"),
+        ("log_period: 0.0", r"log_period: expected a positive number"),
+        ("horizon: 1.0\nlog_period: 2.0", r"log_period: expected a number <= 1"),
+        ("seed: -3", r"seed: expected a non-negative integer, got -3"),
+        ("seed: abc", r"<text>: invalid scenario: invalid literal for int"),
+        ("seed: 1.5", r"<text>: invalid scenario: .*int"),
+        ("num_agents: 0", r"num_agents: expected a positive integer"),
+        (
+            "initial: {rotations: ball, max_angle: 4.0}",
+            r"initial.max_angle: expected a number <= 3.14",
+        ),
+        ("initial: {rotations: explicit}", r"initial.poses: expected 5 poses"),
+        (
+            "num_agents: 1\ninitial: {rotations: explicit, poses: [[[1, 0], [0, 1]]]}",
+            r"initial.poses\[0\]: expected a 4x4 homogeneous matrix, got shape \(2, 2\)",
+        ),
+        (
+            "num_agents: 1\ninitial: {translations: explicit, "
+            "poses: [[[2,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]]}",
+            r"initial.poses.*not a rotation matrix",
+        ),
+        (
+            "num_agents: 1\ninitial: {poses: [[[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]]}",
+            r"initial.poses: given, but",
+        ),
+        ("formation: {kind: explicit}", r"formation.poses: expected 5 poses"),
+        ("formation: {kind: circle}", r"formation.kind: 'circle' is not one of"),
+        ("law: {kind: third}", r"law.kind must be one of"),
+        (
+            "law: {kind: second, representation: euler}",
+            r"law.representation: unknown representation 'euler'",
+        ),
+        ("law: {rotation_gain: 0.0}", r"law.rotation_gain must be a finite positive number"),
+        ("graph: {kind: fixed}", r"graph.adjacency: required for graph.kind 'fixed'"),
+        (
+            "num_agents: 2\ngraph: {kind: fixed, adjacency: [[1, 1], [1, 0]]}",
+            r"graph.adjacency: .*self-loops",
+        ),
+        (
+            "graph: {kind: fixed, adjacency: [[1, 0], [0, 1]]}",
+            r"graph.adjacency: expected an \(5, 5\)",
+        ),
+        (
+            "graph: {kind: random, adjacency: [[1]]}",
+            r"graph.adjacency: given, but graph.kind is 'random'",
+        ),
+        ("graph: {kind: random, density: 1.5}", r"graph.density: expected a number <= 1"),
+        (
+            "graph: {kind: switching_random, switching_period: 0.0}",
+            r"graph.switching_period: expected a positive",
+        ),
+        ("graph: {kind: schedule}", r"graph: kind 'schedule' needs exactly one of"),
+        ("graph: {kind: cycle, weight: -1.0}", r"graph.weight: expected a positive number"),
+        ("measurement: {noise: gaussian}", r"measurement.noise: 'gaussian' is not one of"),
+        (
+            "measurement: {noise: additive}",
+            r"measurement.noise: 'additive' needs sampled measurements",
+        ),
+        (
+            "measurement: {sampling_period: -0.1}",
+            r"measurement.sampling_period: expected a non-negative",
+        ),
+        ("measurement: {exact_sampled_agents: true}", r"measurement.exact_sampled_agents: needs"),
+        ("integrator: {scheme: rk4}", r"integrator.scheme: 'rk4' is not one of \[.*runge_kutta3"),
+        ("integrator: {max_step: 0.0}", r"integrator.max_step: expected a positive number"),
+        ("level: dynamic\nform: swarm", r"form: 'swarm' is only available on the kinematic level"),
+        (
+            "level: dynamic\ngraph: {kind: switching_random}",
+            r"graph.kind: 'switching_random' switches",
+        ),
+        ("level: dynamic\ndynamic: {mass: -1.0}", r"dynamic.mass: expected a positive number"),
+        (
+            "level: dynamic\ndynamic: {inertia: [[1, 0], [0, 1]]}",
+            r"dynamic.inertia: expected a \(3, 3\)",
+        ),
+        (
+            "level: dynamic\ndynamic: {law: {rotation: spin}}",
+            r"dynamic.law.rotation must be one of",
+        ),
+        (
+            "level: dynamic\nmeasurement: {sampling_period: 0.1}",
+            r"measurement: sampled or noisy .* kinematic",
+        ),
+        ("seed: [1", r"<text>: invalid scenario: while parsing"),
+    ],
+)
+def test_errors_name_the_key(text, match):
+    with pytest.raises(ValueError, match=match):
+        load_scenario(text)
+
+
+def test_file_errors_name_the_file(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("seed: abc\n")
+    with pytest.raises(ValueError, match=r"bad.yaml: invalid scenario"):
+        load_scenario(bad)
+    with pytest.raises(ValueError, match=r"missing.yaml: scenario file not found"):
+        load_scenario(str(tmp_path / "missing.yaml"))
+    with pytest.raises(ValueError, match="path_or_text: expected a path"):
+        load_scenario(3)
+
+
+def test_streams_are_independent():
+    base = load_scenario(
+        "seed: 5\nformation: {kind: random}\nmeasurement: {sampling_period: 0.1, noise: additive}"
+    )
+    r0 = _quiet_realize(base)
+    changes = {
+        "law": {"law.kind": "second", "law.rotation": "relative"},
+        "noise": {"measurement.magnitude": 0.3, "measurement.noise": "on_manifold"},
+        "graph density": {"graph.density": 0.9},
+        "formation kind": {"formation.kind": "none"},
+    }
+    for what, overrides in changes.items():
+        r1 = _quiet_realize(load_scenario(dump_scenario(base), overrides))
+        np.testing.assert_array_equal(r1.initial_poses, r0.initial_poses, err_msg=what)
+        if what != "graph density":
+            np.testing.assert_array_equal(r1.initial_adjacency, r0.initial_adjacency, err_msg=what)
+        if what != "formation kind":
+            np.testing.assert_array_equal(r1.formation, r0.formation, err_msg=what)
+        assert r1.noise_seed == r0.noise_seed, what
+    other = _quiet_realize(load_scenario(dump_scenario(base), {"seed": 6}))
+    assert not np.allclose(other.initial_poses, r0.initial_poses)
+    assert other.noise_seed != r0.noise_seed
+    again = _quiet_realize(load_scenario(dump_scenario(base)))
+    np.testing.assert_array_equal(again.initial_poses, r0.initial_poses)
+
+
+def test_formation_coordinates_frame():
+    """frame: formation_coordinates draws G~(0) like frame: poses draws G(0) (same stream)."""
+    text = "seed: 2\nformation: {kind: random}\ninitial: {max_angle: 0.5}"
+    r_poses = _quiet_realize(load_scenario(text))
+    r_tilde = _quiet_realize(load_scenario(text, {"initial.frame": "formation_coordinates"}))
+    np.testing.assert_allclose(r_tilde.formation_coordinates(), r_poses.initial_poses, atol=1e-12)
+    np.testing.assert_allclose(
+        r_tilde.initial_poses, r_poses.initial_poses @ r_poses.formation, atol=1e-12
+    )
+    assert so3_angle(r_tilde.formation_coordinates()[:, :3, :3]).max() < 0.5
+
+
+def test_draws_follow_the_options():
+    r = _quiet_realize(
+        load_scenario(
+            "num_agents: 50\ninitial: {max_angle: 0.3}\nformation: {kind: random, max_angle: 0.2}"
+        )
+    )
+    assert so3_angle(r.initial_poses[:, :3, :3]).max() < 0.3
+    assert so3_angle(r.formation[:, :3, :3]).max() < 0.2
+    T = r.initial_poses[:, :3, 3]
+    assert T.min() >= 0 and T.max() <= 1
+    r = realize(
+        load_scenario("initial: {rotations: identity, translations: zero}\ngraph: {kind: star}")
+    )
+    np.testing.assert_array_equal(r.initial_poses, np.tile(np.eye(4), (5, 1, 1)))
+    np.testing.assert_array_equal(r.initial_adjacency, graphs.star_graph(5))
+    r = realize(load_scenario("graph: {kind: random}"))
+    A = r.initial_adjacency
+    assert graphs.is_quasi_strongly_connected(A) and set(np.unique(A)) <= {0.0, 1.0, 2.0}
+    r = realize(load_scenario("graph: {kind: cycle, undirected: true}"))
+    np.testing.assert_array_equal(r.initial_adjacency, r.initial_adjacency.T)
+    r = realize(
+        load_scenario(
+            "horizon: 1.0\ngraph: {kind: switching_random, switching_period: 0.1, undirected: true}"
+        )
+    )
+    assert r.schedule.num_switches == 9
+    np.testing.assert_array_equal(r.schedule.adjacencies, np.swapaxes(r.schedule.adjacencies, 1, 2))
+
+
+def test_dynamic_velocities():
+    s = load_scenario(
+        "level: dynamic\ninitial: {angular_velocities: gaussian, angular_velocity_scale: 0.2}"
+    )
+    r = realize(s)
+    assert r.initial_velocities.shape == (5, 6)
+    assert np.all(r.initial_velocities[:, 3:] == 0) and np.any(r.initial_velocities[:, :3] != 0)
+    assert realize(load_scenario("seed: 0")).initial_velocities is None
+
+
+@pytest.mark.parametrize(
+    "law, max_angle, warns",
+    [
+        ({"law.kind": "first_absolute"}, 1.5, False),
+        ({"law.kind": "first_relative"}, 0.7, False),
+        ({"law.kind": "first_relative"}, 1.5, True),  # q < pi/4 needed (Prop. first_control_law:2)
+        (
+            {"law.kind": "second", "law.rotation": "absolute", "law.representation": "sin"},
+            1.5,
+            False,
+        ),
+        (
+            {"law.kind": "second", "law.rotation": "relative", "law.representation": "sin"},
+            1.5,
+            True,
+        ),
+        (
+            {"law.kind": "second", "law.rotation": "relative", "law.representation": "axis_angle"},
+            1.5,
+            False,
+        ),
+        ({"law.kind": "second", "law.rotation": "none", "law.translation": "relative"}, 3.0, False),
+    ],
+)
+def test_region_warnings(law, max_angle, warns):
+    s = load_scenario("num_agents: 20\nseed: 1", {**law, "initial.max_angle": max_angle})
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        realize(s)
+    messages = [str(w.message) for w in caught if issubclass(w.category, ScenarioWarning)]
+    assert bool(messages) == warns, messages
+    if warns:
+        assert "convergence is not guaranteed" in messages[0]
+
+
+def test_haar_rotations_warn_for_law_9():
+    with pytest.warns(ScenarioWarning, match=r"first_control_law:1 \(law \(9\)\) needs B_\{pi/2\}"):
+        realize(load_scenario("num_agents: 20\ninitial: {rotations: haar}"))
+
+
+def test_absolute_translation_law_warns():
+    with pytest.warns(ScenarioWarning, match=r"law \(13\)"):
+        realize(load_scenario("law: {kind: second, rotation: none, translation: absolute}"))
+
+
+def test_integrator_maps_to_simulator_config():
+    s = load_scenario(
+        "integrator: {scheme: runge_kutta5, accuracy: 1.0e-8, max_step: 0.01, fixed_step: true}"
+    )
+    config = s.integrator.to_simulator_config()
+    assert config.integration_scheme == "runge_kutta5"
+    assert (config.accuracy, config.max_step_size, config.use_error_control) == (1e-8, 0.01, False)
+
+
+def test_scenario_law_is_a_lawspec():
+    s = load_scenario("law: {kind: second, rotation: relative, representation: rodrigues}")
+    assert isinstance(s.law, LawSpec)
+    assert dataclasses.asdict(s.law)["representation"] == "rodrigues"
+    assert math.isclose(load_scenario("").initial.max_angle, math.pi / 2)
