@@ -73,11 +73,14 @@ __all__ = [
     "run_sampled_noisy_switching",
 ]
 
-MONTE_CARLO_HORIZON = 30.0
+MONTE_CARLO_HORIZON = 50.0
 """Horizon [s] of the Monte Carlo campaigns of Sec. 5.1 (see the module docstring)."""
 
-MONTE_CARLO_EARLY_HORIZON = 15.0
+MONTE_CARLO_EARLY_HORIZON = 25.0
 """Second horizon [s] at which the campaigns' counts are read from the traces (sensitivity)."""
+
+SENSITIVITY_HORIZONS = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0, 50.0)
+"""Horizons [s] at which the campaigns' counts are re-read from the traces (``results.json``)."""
 
 NOISY_TOLERANCE_FACTOR = 5.0
 """With measurement noise, the consensus tolerances are this factor times the noise magnitude."""
@@ -390,36 +393,28 @@ def _campaign_row(report, key, label, summary, extra_note="") -> None:
 def run_fig1(output_dir, *, quick: bool = False, workers: int = 1, diagrams_dir=None):
     """Fig. 1: laws (9) and (10) from the same initial conditions, formation vs consensus.
 
-    Writes ``fig1/fig1.png`` (two rows, law (9) on top, four panels each as in the paper) and
-    the two results as ``.npz``.
+    Writes ``fig1/fig1_first_absolute.png`` (the paper's four upper panels) and
+    ``fig1/fig1_first_relative.png`` (the four lower ones), drawn by
+    :func:`plotting.plot_formation_vs_consensus`, and the two results as ``.npz``.
     """
     del quick, workers  # two short simulations either way
+    from .plotting import plot_formation_vs_consensus, save_figure
+
     folder = Path(output_dir) / "fig1"
     report = ExperimentReport("fig1", "Fig. 1: formation under the first laws (9), (10)")
-    figure, axes = _figure(2, 4, 16, 6.5)
-    for row, law in enumerate(("first_absolute", "first_relative")):
+    for law in ("first_absolute", "first_relative"):
         scenario = _load(f"fig1_{law}", diagrams_dir=diagrams_dir)
         result = _simulate(scenario)
-        report.files.append(result.save(folder / f"fig1_{law}.npz"))
-        t = result.times
-        Gt = result.formation_coordinates()
-        panels = (
-            (result.consensus_error(), r"$\|\tilde G_i - \tilde G_1\|_F$", 1),
-            (Gt[:, :, 0, 0], r"$\tilde G_i(t)_{11}$", 0),
-            (result.pose_error(), r"$\|G_i - G_1\|_F$", 1),
-            (result.poses[:, :, 0, 0], r"$G_i(t)_{11}$", 0),
+        figure = plot_formation_vs_consensus(
+            result, title=f"Fig. 1, {_LAW_LABEL[law]}: consensus of G~ is the formation of G"
         )
-        for ax, (values, label, first) in zip(axes[row], panels, strict=True):
-            _agent_lines(ax, t, values, first=first)
-            ax.set_xlabel("t (s)")
-            ax.set_ylabel(label)
-            ax.set_title(f"{_LAW_LABEL[law]}: {label}")
-        axes[row][0].legend(fontsize=7)
+        report.files.append(save_figure(figure, folder / f"fig1_{law}.png"))
+        report.files.append(result.save(folder / f"fig1_{law}.npz"))
         final_consensus = float(result.consensus_error()[-1].max())
         final_formation = float(result.formation_error()[-1])
         final_pose_gap = float(result.pose_error()[-1].max())
         report.add_row(
-            f"{_LAW_LABEL[law]}: max ||G~_i - G~_1||_F at t = {t[-1]:g} s",
+            f"{_LAW_LABEL[law]}: max ||G~_i - G~_1||_F at t = {result.times[-1]:g} s",
             _fmt(final_consensus),
             "-> 0 (converges)",
             note=(
@@ -429,8 +424,6 @@ def run_fig1(output_dir, *, quick: bool = False, workers: int = 1, diagrams_dir=
             consensus_error=final_consensus,
             formation_error=final_formation,
         )
-    figure.suptitle("Fig. 1: consensus of the $\\tilde G_i$ is the formation of the $G_i$")
-    report.files.insert(0, _save(figure, folder / "fig1.png"))
     return report
 
 
@@ -491,6 +484,11 @@ def _run_montecarlo(kind: str, output_dir, quick, workers, diagrams_dir, runs, p
             progress=progress,
         )
         early = _counts_at(times, rotation, translation, criterion, MONTE_CARLO_EARLY_HORIZON)
+        by_horizon = {
+            f"{h:g}": _counts_at(times, rotation, translation, criterion, h)
+            for h in SENSITIVITY_HORIZONS
+            if times.size and h <= times[-1] + 1e-9
+        }
         note = (
             f"at t = {MONTE_CARLO_EARLY_HORIZON:g} s: {early}/{len(indices)}; "
             f"criterion: disagreements < {criterion.rotation_tolerance:g} rad and "
@@ -499,6 +497,8 @@ def _run_montecarlo(kind: str, output_dir, quick, workers, diagrams_dir, runs, p
         _campaign_row(report, key, f"{_LAW_LABEL[law]}: runs reaching consensus", summary, note)
         report.rows[-1]["values"]["successes_early_horizon"] = early
         report.rows[-1]["values"]["early_horizon"] = MONTE_CARLO_EARLY_HORIZON
+        report.rows[-1]["values"]["successes_by_horizon"] = by_horizon
+        report.rows[-1]["values"]["traced_runs"] = len(indices)
         report.files += [folder / f"{key}.jsonl", folder / f"{key}_summary.json"]
         if len(indices):
             report.files.append(folder / f"{key}_traces.npz")
@@ -539,18 +539,6 @@ def run_montecarlo_ball(
 # Sampled, noisy, switching (Sec. 5.1, Fig. 3)
 
 
-def _sampled_lines(result):
-    """Times and formation-coordinate errors at the measurement samples (paper: lines between)."""
-    t = result.times
-    samples = result.sample_times
-    if samples.size == 0:
-        return t, result.consensus_error()
-    index = np.searchsorted(t, samples - 1e-9)
-    index = index[(index < t.size)]
-    index = index[np.isclose(t[index], samples[: index.size], atol=1e-9)]
-    return t[index], result.consensus_error()[index]
-
-
 def run_sampled_noisy_switching(
     output_dir, *, quick=False, workers=2, diagrams_dir=None, runs=None, progress=False
 ):
@@ -568,8 +556,9 @@ def run_sampled_noisy_switching(
         "Sec. 5.1: sampling 10 Hz, additive noise 0.1, graphs switching at 10 Hz",
     )
     runs = runs if runs is not None else (10 if quick else 100)
-    figure, axes = _figure(1, 2, 12, 4.2)
-    for column, law in enumerate(("first_absolute", "first_relative")):
+    from .plotting import plot_sampled, save_figure
+
+    for law in ("first_absolute", "first_relative"):
         key = f"sampled_noisy_switching_{law}"
         base = _load(key, diagrams_dir=diagrams_dir)
         tolerance = NOISY_TOLERANCE_FACTOR * max(
@@ -599,15 +588,10 @@ def run_sampled_noisy_switching(
         report.files += [folder / f"{key}.jsonl", folder / f"{key}_summary.json"]
         result = _simulate(base)  # the plotted run: the scenario file's own seed
         report.files.append(result.save(folder / f"{key}_example.npz"))
-        ts, errors = _sampled_lines(result)
-        ax = axes[0][column]
-        _agent_lines(ax, ts, errors, first=1, marker=".", markersize=3)
-        ax.set_xlabel("t (s)")
-        ax.set_ylabel(r"$\|\tilde G_i - \tilde G_1\|_F$ at the samples")
-        ax.set_title(f"{_LAW_LABEL[law]}, sampled 10 Hz, noise 0.1, switching 10 Hz")
-        ax.legend(fontsize=7)
-    figure.suptitle("Consensus under sampling, additive noise and switching (straight lines)")
-    report.files.insert(0, _save(figure, folder / "sampled_noisy_switching.png"))
+        figure = plot_sampled(
+            result, title=f"{_LAW_LABEL[law]}: sampled 10 Hz, additive noise 0.1, switching 10 Hz"
+        )
+        report.files.insert(0, save_figure(figure, folder / f"{key}.png"))
     return report
 
 
@@ -616,22 +600,24 @@ def run_sampled_noisy_switching(
 
 
 def run_fig2(output_dir, *, quick=False, workers=1, diagrams_dir=None):
-    """Fig. 2: laws (11) (left) and (12) (right) with "sin", ``||R_i - R_1||_F`` over time."""
+    """Fig. 2: laws (11) (left) and (12) (right) with "sin", ``||R_i - R_1||_F`` over time.
+
+    Same initial rotations and graph for both; drawn by :func:`plotting.plot_rotation_errors`.
+    """
     del quick, workers
+    from .plotting import plot_rotation_errors, save_figure
+
     folder = Path(output_dir) / "fig2"
     report = ExperimentReport("fig2", "Fig. 2: laws (11), (12) with y = (R - R^T)^vee")
-    figure, axes = _figure(1, 2, 12, 4.2)
-    for column, (name, label) in enumerate(
-        (("fig2_second_absolute_sin", "law (11)"), ("fig2_second_relative_sin", "law (12)"))
+    results, titles = [], []
+    for name, label in (
+        ("fig2_second_absolute_sin", "law (11)"),
+        ("fig2_second_relative_sin", "law (12)"),
     ):
         result = _simulate(_load(name, diagrams_dir=diagrams_dir))
         report.files.append(result.save(folder / f"{name}.npz"))
-        ax = axes[0][column]
-        _agent_lines(ax, result.times, result.rotation_error())
-        ax.set_xlabel("t (s)")
-        ax.set_ylabel(r"$\|R_i - R_1\|_F$")
-        ax.set_title(f"{label}, y = (R - R^T)^vee")
-        ax.legend(fontsize=7)
+        results.append(result)
+        titles.append(f"{label}, y = (R - R^T)^vee")
         final = float(result.max_geodesic_disagreement()[-1])
         initial_radius = float(result.max_angle()[0])
         report.add_row(
@@ -641,8 +627,10 @@ def run_fig2(output_dir, *, quick=False, workers=1, diagrams_dir=None):
             note=f"initial rotations within {initial_radius:.3g} rad of I",
             final_disagreement=final,
         )
-    figure.suptitle("Fig. 2: convergence to consensus, same initial rotations")
-    report.files.insert(0, _save(figure, folder / "fig2.png"))
+    figure = plot_rotation_errors(
+        results, titles, suptitle="Fig. 2: convergence to consensus, same initial rotations"
+    )
+    report.files.insert(0, save_figure(figure, folder / "fig2.png"))
     return report
 
 
@@ -657,42 +645,60 @@ def _laplacian_real_parts(A) -> np.ndarray:
 
 
 def run_counterexample(output_dir, *, quick=False, workers=1, diagrams_dir=None):
-    """Sec. 6.2: law (13) diverges at rate ``max Re eig(L)``, law (14) converges at ``lambda_2``."""
+    """Sec. 6.2: on the counterexample's data law (13) diverges and law (14) converges.
+
+    With ``R_i = diag(-1, -1, 1)`` constant and planar translations the closed loops are linear:
+    ``dT/dt = +(L kron I) T`` under (13) and ``-(L kron I) T`` under (14). Each simulation is
+    compared with that closed form ``T(t) = expm(+-L t) T(0)`` (largest error relative to
+    ``max |T(t)|``), and the growth/decay rate fitted over the second half of the horizon is
+    reported next to ``max Re eig(L)`` / the smallest non-zero ``Re eig(L)`` (the asymptotic
+    rates; a finite window mixes in the other modes).
+    """
     del quick, workers
+    from scipy.linalg import expm
+
+    from .graphs import laplacian
+
     folder = Path(output_dir) / "counterexample"
     report = ExperimentReport("counterexample", "Sec. 6.2: translation law (13) vs (14)")
     figure, axes = _figure(1, 1, 7, 4.2)
     ax = axes[0][0]
-    for name, label in (
-        ("counterexample_translation_absolute", "law (13)"),
-        ("counterexample_translation_relative", "law (14)"),
+    for name, label, sign in (
+        ("counterexample_translation_absolute", "law (13)", +1.0),
+        ("counterexample_translation_relative", "law (14)", -1.0),
     ):
         result = _simulate(_load(name, diagrams_dir=diagrams_dir))
         report.files.append(result.save(folder / f"{name}.npz"))
         d = result.translation_disagreement()
-        ax.semilogy(result.times, d, label=label)
-        real = _laplacian_real_parts(result.adjacency)
         t = result.times
+        ax.semilogy(t, d, label=label)
+        L = laplacian(result.adjacency)
+        T = result.poses[:, :, :3, 3]
+        exact = np.stack([expm(sign * L * tk) @ T[0] for tk in t])
+        scale = np.linalg.norm(exact, axis=-1).max(axis=1)
+        closed_form_error = float((np.linalg.norm(T - exact, axis=-1).max(axis=1) / scale).max())
+        real = _laplacian_real_parts(result.adjacency)
         tail = t >= 0.5 * t[-1]
-        slope = float(np.polyfit(t[tail], np.log(d[tail]), 1)[0])
-        if label == "law (13)":
+        rate = sign * float(np.polyfit(t[tail], np.log(d[tail]), 1)[0])
+        if sign > 0:
             predicted = float(real[-1])
-            text = "diverges: growth rate {} vs max Re eig(L) = {}"
+            text = "diverges; growth rate over the 2nd half {} (asymptotically max Re eig(L) = {})"
             paper = "unstable: dT/dt = +(L kron I) T"
-            rate = slope
         else:
             predicted = float(real[real > 1e-9][0])
-            text = "converges: decay rate {} vs min nonzero Re eig(L) = {}"
+            text = "converges; decay rate over the 2nd half {} (asymptotically lambda_2 = {})"
             paper = "converges: dT/dt = -(L kron I) T"
-            rate = -slope
         report.add_row(
             f"{label}: translation disagreement at t = {t[-1]:g} s (m)",
             _fmt(float(d[-1])),
             paper,
-            note=text.format(_fmt(rate, 4), _fmt(predicted, 4)),
+            note=text.format(_fmt(rate, 4), _fmt(predicted, 4))
+            + f"; matches expm({'+' if sign > 0 else '-'}L t) T(0) to {closed_form_error:.1e}",
+            initial=float(d[0]),
             final=float(d[-1]),
             rate=rate,
             predicted_rate=predicted,
+            closed_form_error=closed_form_error,
         )
     ax.set_xlabel("t (s)")
     ax.set_ylabel(r"$\max_{ij} \|T_i - T_j\|$ (m)")
