@@ -293,9 +293,7 @@ def _jacobian_of_log(representation, x):
     it is the derivative of ``y = f(R)`` wherever ``f`` is smooth, also outside the image ball
     on which ``Representation.jacobian(y)`` can invert ``g``.
     """
-    theta = np.linalg.norm(x, axis=-1)
-    y = representation.g_over_theta(theta)[..., None] * x
-    return y, representation._jacobian_at(theta, y)
+    return representation.jacobian_at_rotation_vector(x)
 
 
 def _relative_rotations(R, edges):

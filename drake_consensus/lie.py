@@ -204,7 +204,9 @@ def so3_log(R, *, check: bool = True) -> np.ndarray:
     s = np.linalg.norm(v, axis=-1)
     small = s < 1e-12
     # theta / s = 2 atan2(s, w) / s, with its series for tiny s (w ~ 1 there).
-    factor = np.where(small, 2.0 / w, 2.0 * np.arctan2(s, w) / np.where(small, 1.0, s))
+    factor = np.where(
+        small, 2.0 / np.where(small, w, 1.0), 2.0 * np.arctan2(s, w) / np.where(small, 1.0, s)
+    )
     return factor[..., None] * v
 
 

@@ -96,6 +96,19 @@ class Representation:
         theta = self.g_inverse(np.linalg.norm(y, axis=-1))
         return self._jacobian_at(theta, y)
 
+    def jacobian_at_rotation_vector(self, x) -> np.ndarray:
+        """``(y, L_y)`` at rotation vectors ``x = theta u (..., 3)``, ``theta = |x| < pi``.
+
+        The Jacobian is evaluated at the true angle ``theta`` (not recovered from ``y``), so it
+        is the derivative of ``y = f(R)`` wherever ``f`` is smooth, also outside the image ball
+        where :meth:`jacobian` cannot invert ``g`` (e.g. ``"sin"`` beyond ``theta = pi/2``).
+        No validation (hot path).
+        """
+        x = np.asarray(x, dtype=float)
+        theta = np.linalg.norm(x, axis=-1)
+        y = self.g_over_theta(theta)[..., None] * x
+        return y, self._jacobian_at(theta, y)
+
     def jacobian_inverse(self, y) -> np.ndarray:
         """``L_y^-1 (..., 3, 3)`` for ``|y| < r'`` (closed form).
 

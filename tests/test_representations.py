@@ -313,9 +313,20 @@ def test_contains(rep, rng):
             rep.contains(R, radius=bad)
 
 
-def test_outside_the_ball_raises(rep, rng):
-    if not np.isfinite(rep.image_radius):
-        pytest.skip("the Rodrigues parameters cover all of R^3")
+BOUNDED_IMAGE = [name for name, r in REPRESENTATIONS.items() if np.isfinite(r.image_radius)]
+
+
+def test_rodrigues_image_is_unbounded(rng):
+    rod = REPRESENTATIONS["rodrigues"]
+    assert rod.image_radius == np.inf
+    y = 1e6 * lie.random_unit_vectors(3, rng)  # theta just below pi
+    assert np.all(np.isfinite(rod.jacobian(y)))
+    assert np.all(lie.so3_angle(rod.to_rotation(y)) < PI)
+
+
+@pytest.mark.parametrize("name", BOUNDED_IMAGE)
+def test_outside_the_ball_raises(name, rng):
+    rep = REPRESENTATIONS[name]
     u = lie.random_unit_vectors(3, rng)
     r_prime = rep.image_radius
     with pytest.raises(
@@ -390,3 +401,22 @@ def test_get_representation():
         get_representation(["sin"])
     with pytest.raises(ValueError, match="unknown representation None"):
         get_representation(None)
+
+
+@pytest.mark.parametrize("name", sorted(REPRESENTATIONS))
+def test_jacobian_at_rotation_vector_beyond_the_image_ball(name, rng):
+    """The Jacobian at the true angle is the derivative of f also where g is not invertible."""
+    rep = REPRESENTATIONS[name]
+    top = 0.9 * PI if name != "rodrigues" else 0.8 * PI
+    R = lie.random_rotations(20, rng, max_angle=top)
+    x = lie.so3_log(R)
+    y, L = rep.jacobian_at_rotation_vector(x)
+    np.testing.assert_allclose(y, rep.from_rotation(R), atol=1e-12)
+    w = rng.standard_normal((20, 3))
+    h = 1e-6
+    fd = (
+        rep.from_rotation(R @ lie.so3_exp(h * w)) - rep.from_rotation(R @ lie.so3_exp(-h * w))
+    ) / (2 * h)
+    np.testing.assert_allclose(
+        np.einsum("nij,nj->ni", L, w), fd, atol=1e-7 * (1 + np.abs(fd).max())
+    )
