@@ -39,7 +39,9 @@ def test_scenario_builds_and_runs(path):
         result = simulate(built, horizon=min(0.3, scenario.horizon))
     assert built.diagram.get_name() == scenario.name
     assert np.all(np.isfinite(result.poses))
-    assert result.times[0] == 0.0 and result.times[-1] == pytest.approx(min(0.3, scenario.horizon))
+    horizon = min(0.3, scenario.horizon)
+    assert result.times[0] == 0.0
+    assert horizon - scenario.log_period < result.times[-1] <= horizon * (1 + 1e-9)
 
 
 @pytest.mark.parametrize("name", PAPER)
