@@ -79,8 +79,6 @@ Per-agent computations (logarithms, Jacobians, formation maps) touch only the ag
 in the edge list, so a controller that passes its own row costs O(deg_i).
 """
 
-from __future__ import annotations
-
 import dataclasses
 
 import numpy as np
@@ -155,7 +153,7 @@ class DynamicLawSpec:
     rotation_gain: float = 3.0
     translation_gain: float = 3.0
 
-    def validate(self) -> DynamicLawSpec:
+    def validate(self) -> "DynamicLawSpec":
         """Raise ``ValueError`` on an unknown law or representation or a non-positive gain."""
         check_choice(self.rotation, ROTATION_LAWS, "law.rotation")
         check_choice(self.translation, TRANSLATION_LAWS, "law.translation")

@@ -31,6 +31,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from . import graphs
 from ._checks import check_poses
+from .dynamic_laws import DynamicLawSpec
 from .laws import LawSpec
 from .lie import make_pose, random_rotations, so3_angle
 from .representations import get_representation
@@ -78,41 +79,6 @@ STREAMS = ("graph", "initial", "formation", "noise", "velocities")
 
 class ScenarioWarning(UserWarning):
     """A scenario is valid but leaves the region where a proposition of the paper applies."""
-
-
-def _dynamic_law_type():
-    """``dynamic_laws.DynamicLawSpec`` if that module exists, else an empty placeholder."""
-    try:
-        from .dynamic_laws import DynamicLawSpec
-    except ImportError:  # pragma: no cover - until dynamic_laws.py lands
-
-        @dataclasses.dataclass
-        class DynamicLawSpec:
-            """Placeholder: the dynamic level is not available yet (no dynamic_laws module)."""
-
-        DynamicLawSpec.__module__ = __name__
-        DynamicLawSpec.__qualname__ = "DynamicLawSpec"
-        DynamicLawSpec._drake_consensus_placeholder = True
-    return DynamicLawSpec
-
-
-DynamicLawSpec = _dynamic_law_type()
-
-
-def _resolve_field_types(cls) -> None:
-    """Replace string annotations (``from __future__ import annotations``) by the types.
-
-    ``yaml_load_typed`` reads ``dataclasses.fields(cls)[k].type`` and needs real types there; a
-    schema module written with postponed annotations would otherwise fail to load.
-    """
-    hints = typing.get_type_hints(cls)
-    for field in dataclasses.fields(cls):
-        if isinstance(field.type, str):
-            field.type = hints[field.name]
-
-
-for _schema in (LawSpec, DynamicLawSpec):
-    _resolve_field_types(_schema)
 
 
 # -- the schema ---------------------------------------------------------------------------------
@@ -475,8 +441,6 @@ def _validate(s: Scenario) -> None:
     # dynamic level
     if s.level == "dynamic":
         d = s.dynamic
-        if getattr(type(d.law), "_drake_consensus_placeholder", False):
-            raise ValueError("level: 'dynamic' is not available yet (drake_consensus.dynamic_laws)")
         try:
             d.law.validate()
         except ValueError as error:
