@@ -3,11 +3,19 @@
 An edge ``e`` is the pair ``(receivers[e], senders[e]) = (i, j)`` with weight ``a_ij > 0``:
 agent i uses information from agent j (docs/conventions.md). Edges are sorted by receiver
 (CSR order), so per-receiver sums are ``np.add.reduceat`` over contiguous slices.
+
+An EdgeList is immutable (its arrays are read-only views): everything derived from it that the
+laws need on every evaluation (the agent set, the receivers' and senders' positions in it, the
+reduction slices, the first edge of each receiver) is computed once, on first use, and kept on
+the instance. Controllers cache their EdgeList in a Drake cache entry that is re-derived only
+when the adjacency input changes, so this work happens once per graph switch, not once per
+derivative evaluation.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -40,6 +48,8 @@ class EdgeList:
         senders: ``(m,)`` int, the j of each edge.
         weights: ``(m,)`` float, ``a_ij > 0``.
         row_starts: ``(n + 1,)`` int, edges of receiver i are ``row_starts[i]:row_starts[i+1]``.
+
+    The arrays are stored as read-only views (the derived data below are memoized).
     """
 
     num_agents: int
@@ -47,6 +57,17 @@ class EdgeList:
     senders: np.ndarray
     weights: np.ndarray
     row_starts: np.ndarray
+
+    def __post_init__(self):
+        for name, dtype in (
+            ("receivers", int),
+            ("senders", int),
+            ("weights", float),
+            ("row_starts", int),
+        ):
+            array = np.asarray(getattr(self, name), dtype=dtype).view()
+            array.flags.writeable = False
+            object.__setattr__(self, name, array)
 
     @classmethod
     def from_adjacency(cls, A, receivers=None, *, check: bool = True) -> EdgeList:
@@ -86,21 +107,30 @@ class EdgeList:
 
         ``values (m, ...)`` -> ``(n, ...)``; rows of agents without edges are zero.
         """
-        values = self._check_values(values)
-        n = self.num_agents
-        out = np.zeros((n, *values.shape[1:]), dtype=values.dtype)
-        if self.num_edges == 0:
-            return out
-        nonempty = self.row_starts[1:] > self.row_starts[:-1]
-        starts = self.row_starts[:-1][nonempty]
-        out[nonempty] = np.add.reduceat(values, starts, axis=0)
-        return out
+        return self._sum_by_receiver(self._check_values(values))
 
     def weighted_sum(self, values: np.ndarray) -> np.ndarray:
         """``out[i] = sum_j a_ij values[e]`` for per-edge ``values (m, ...)``."""
         values = self._check_values(values)
         w = self.weights.reshape((-1,) + (1,) * (values.ndim - 1))
-        return self.sum_by_receiver(w * values)
+        return self._sum_by_receiver(w * values)
+
+    def _sum_by_receiver(self, values: np.ndarray) -> np.ndarray:
+        """:meth:`sum_by_receiver` of checked ``values (m, ...)`` (the laws' fast path)."""
+        nonempty, starts, every_row = self._reduction
+        if every_row:  # every agent receives an edge (always, with the self-loops)
+            return np.add.reduceat(values, starts, axis=0)
+        out = np.zeros((self.num_agents, *values.shape[1:]), dtype=values.dtype)
+        if self.num_edges:
+            out[nonempty] = np.add.reduceat(values, starts, axis=0)
+        return out
+
+    @functools.cached_property
+    def _reduction(self):
+        """``(nonempty (n,) bool, starts of the non-empty rows, all rows non-empty)``."""
+        nonempty = self.row_starts[1:] > self.row_starts[:-1]
+        starts = self.row_starts[:-1][nonempty]
+        return nonempty, starts, bool(self.num_edges > 0 and nonempty.all())
 
     def _check_values(self, values) -> np.ndarray:
         values = np.asarray(values)
@@ -116,8 +146,45 @@ class EdgeList:
         return self.sum_by_receiver(self.weights)
 
     def agents(self) -> np.ndarray:
-        """Sorted indices of the agents that appear in some edge (as receiver or sender)."""
-        return np.union1d(self.receivers, self.senders)
+        """Sorted indices of the agents that appear in some edge (as receiver or sender).
+
+        Memoized (read-only array).
+        """
+        return self._agents
+
+    @functools.cached_property
+    def _agents(self) -> np.ndarray:
+        agents = np.union1d(self.receivers, self.senders).astype(int)
+        agents.flags.writeable = False
+        return agents
+
+    @functools.cached_property
+    def covers_all_agents(self) -> bool:
+        """True if every agent ``0..n-1`` appears in some edge (``agents() == arange(n)``)."""
+        return int(self._agents.size) == self.num_agents
+
+    @functools.cached_property
+    def positions(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(r, s)``: positions of ``receivers`` and ``senders`` in :meth:`agents` (memoized).
+
+        ``agents()[r] == receivers`` and ``agents()[s] == senders``: the edges renumbered into
+        the compacted agent set, so that data of the agents in the list only, ``X[agents()]``,
+        can be indexed per edge.
+        """
+        agents = self._agents
+        r = np.searchsorted(agents, self.receivers)
+        s = np.searchsorted(agents, self.senders)
+        r.flags.writeable = False
+        s.flags.writeable = False
+        return r, s
+
+    @functools.cached_property
+    def first_edges(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(receivers, first)``: the agents with at least one edge (sorted) and the index of
+        the first edge of each (memoized)."""
+        rec = self.receivers
+        first = np.flatnonzero(np.concatenate([[True], rec[1:] != rec[:-1]])) if rec.size else rec
+        return rec[first], first
 
     def to_adjacency(self) -> np.ndarray:
         """The dense ``(n, n)`` adjacency matrix of these edges."""

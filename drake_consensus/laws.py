@@ -48,7 +48,8 @@ from ._checks import (
     check_trailing_shape,
 )
 from .edges import EdgeList
-from .lie import project_to_rotation, se3_inverse, vee
+from .layout import POSE_SIZE
+from .lie import project_to_rotation, se3_inverse
 from .representations import REPRESENTATIONS, Representation, get_representation
 
 __all__ = [
@@ -57,6 +58,7 @@ __all__ = [
     "TRANSLATION_LAWS",
     "LawSpec",
     "evaluate_law",
+    "evaluate_law_packed",
     "feedback_linearized_rotation_law",
     "first_law_absolute",
     "first_law_relative",
@@ -189,8 +191,16 @@ def _cross(a, b):
 
 
 def _vee_skew2(M):
-    """``(M - M^T)^vee`` (= ``2 sin(theta) u`` for a rotation); ``vee`` takes the skew part."""
-    return 2.0 * vee(M)
+    """``(M - M^T)^vee`` (= ``2 sin(theta) u`` for a rotation) of ``M (m, 3, 3)``: ``(m, 3)``.
+
+    Equal to ``2 * lie.vee(M)`` bit for bit (scaling by 0.5 and 2 is exact), without its
+    validation and stacking.
+    """
+    out = np.empty((M.shape[0], 3))
+    np.subtract(M[:, 2, 1], M[:, 1, 2], out=out[:, 0])
+    np.subtract(M[:, 0, 2], M[:, 2, 0], out=out[:, 1])
+    np.subtract(M[:, 1, 0], M[:, 0, 1], out=out[:, 2])
+    return out
 
 
 def _nearest_rotations(R):
@@ -245,36 +255,46 @@ def _law_twists(
     Gains scale the consensus twist (``xi~`` in formation mode, before it is mapped back).
     """
     n = edges.num_agents
-    if edges.num_edges == 0:
+    m = edges.num_edges
+    if m == 0:
         return np.zeros((n, 6))
-    agents = edges.agents()
-    r = np.searchsorted(agents, edges.receivers)  # positions of receivers in `agents`
-    s = np.searchsorted(agents, edges.senders)
-    R_c = R[agents]
-    T_c = T[agents]
+    if edges.covers_all_agents:
+        # Every agent appears: no compaction, edges index the agents directly.
+        r, s = edges.receivers, edges.senders
+        R_c, T_c = R[:n], T[:n]
+        if G_star is not None:
+            G_star = np.asarray(G_star, dtype=float)
+            Rs, Ts = G_star[:n, :3, :3], G_star[:n, :3, 3]
+    else:
+        agents = edges.agents()
+        r, s = edges.positions  # positions of receivers / senders in `agents`
+        R_c = R[agents]
+        T_c = T[agents]
+        if G_star is not None:
+            G_star = np.asarray(G_star, dtype=float)
+            Rs = G_star[agents, :3, :3]
+            Ts = G_star[agents, :3, 3]
     if G_star is not None:
-        G_star = np.asarray(G_star, dtype=float)
-        Rs = G_star[agents, :3, :3]
-        Ts = G_star[agents, :3, 3]
         # G~ = G G*^-1 = [[R R*^T, T - R R*^T T*], [0, 1]]
         R_c = R_c @ _transpose(Rs)
         T_c = T_c - _matvec(R_c, Ts)
 
-    values = np.zeros((edges.num_edges, 6))
     y_c = None
     if kind == "first_absolute":
         # G - G^-1 per agent: rotation block R - R^T, translation T + R^T T
-        phi_rotation = _vee_skew2(R_c)
-        values[:, :3] = phi_rotation[s] - phi_rotation[r]
-        phi_translation = T_c + _tmatvec(R_c, T_c)
-        values[:, 3:] = phi_translation[s] - phi_translation[r]
+        phi = np.empty((R_c.shape[0], 6))
+        phi[:, :3] = _vee_skew2(R_c)
+        np.add(T_c, _tmatvec(R_c, T_c), out=phi[:, 3:])
+        values = phi[s] - phi[r]
     elif kind == "first_relative":
+        values = np.empty((m, 6))
         R_i, R_j = R_c[r], R_c[s]
         dT = T_c[s] - T_c[r]
         # G_ij - G_ij^-1 with G_ij^-1 := G_j^-1 G_i
         values[:, :3] = _vee_skew2(_transpose(R_i) @ R_j)
         values[:, 3:] = _tmatvec(R_i, dT) + _tmatvec(R_j, dT)
     elif kind == "second":
+        values = np.zeros((m, 6))
         if rotation != "none" or translation == "relative":
             R_c = _nearest_rotations(R_c)
         if rotation in ("absolute", "feedback_linearized"):
@@ -293,11 +313,12 @@ def _law_twists(
     else:
         check_choice(kind, LAW_KINDS, "LawSpec.kind")
 
-    xi = edges.weighted_sum(values)
+    values *= edges.weights[:, None]
+    xi = edges._sum_by_receiver(values)
 
     receivers = None
     if rotation == "feedback_linearized" and kind == "second":
-        receivers, first = _unique_receivers(edges)
+        receivers, first = edges.first_edges
         y_i = y_c[r[first]]
         try:
             L = rep.jacobian(y_i)
@@ -317,17 +338,10 @@ def _law_twists(
         xi[:, 3:] *= translation_gain
     if G_star is not None:
         if receivers is None:
-            receivers, first = _unique_receivers(edges)
+            receivers, first = edges.first_edges
         k = r[first]
         xi[receivers] = _from_formation_twist(xi[receivers, :3], xi[receivers, 3:], Rs[k], Ts[k])
     return xi
-
-
-def _unique_receivers(edges: EdgeList):
-    """Agents with at least one edge (sorted) and the index of their first edge."""
-    rec = edges.receivers
-    first = np.flatnonzero(np.concatenate([[True], rec[1:] != rec[:-1]]))
-    return rec[first], first
 
 
 def evaluate_law(spec: LawSpec, G, edges: EdgeList, G_star=None) -> np.ndarray:
@@ -358,6 +372,29 @@ def evaluate_law(spec: LawSpec, G, edges: EdgeList, G_star=None) -> np.ndarray:
         rep,
         G[:, :3, :3],
         G[:, :3, 3],
+        edges,
+        G_star,
+        float(spec.rotation_gain),
+        float(spec.translation_gain),
+    )
+
+
+def evaluate_law_packed(spec: LawSpec, poses, edges: EdgeList, G_star=None) -> np.ndarray:
+    """:func:`evaluate_law` on packed poses: the pose bus ``(12 n,)`` or its rows ``(n, 12)``.
+
+    ``poses`` holds ``[R_i.ravel() (row-major), T_i]`` per agent (``layout.pack_poses``, the
+    layout of the pose ports), read in place without unpacking to ``(n, 4, 4)``; the leaf
+    systems' fast path. Same semantics and the same unchecked contract as :func:`evaluate_law`.
+    """
+    rows = np.asarray(poses, dtype=float).reshape(-1, POSE_SIZE)
+    rep = get_representation(spec.representation) if spec.kind == "second" else None
+    return _law_twists(
+        spec.kind,
+        spec.rotation,
+        spec.translation,
+        rep,
+        rows[:, :9].reshape(-1, 3, 3),
+        rows[:, 9:],
         edges,
         G_star,
         float(spec.rotation_gain),

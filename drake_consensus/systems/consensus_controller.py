@@ -12,7 +12,7 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from .. import laws
 from .._checks import check_agents, check_poses
 from ..edges import EdgeList
-from ..layout import POSE_SIZE, unpack_adjacency, unpack_poses
+from ..layout import POSE_SIZE, unpack_adjacency
 
 __all__ = ["ConsensusController"]
 
@@ -195,6 +195,5 @@ class ConsensusController(LeafSystem):
             output.SetFromVector(np.zeros(6))
             return
         bus = self._poses_port.Eval(context).reshape(self._n, POSE_SIZE)
-        G = unpack_poses(bus[hood.agents].ravel(), hood.agents.size)
-        xi = laws.evaluate_law(self._law, G, hood.edges, hood.G_star)
+        xi = laws.evaluate_law_packed(self._law, bus[hood.agents], hood.edges, hood.G_star)
         output.SetFromVector(xi[hood.receiver])

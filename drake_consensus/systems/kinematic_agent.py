@@ -7,6 +7,13 @@ Two forms of ``dG/dt = G xi^`` (docs/conventions.md, "Twists"):
   ``G <- G exp(xi h)``, as the paper does for its sampled-measurement experiments ("The input
   is constant between sample points. Thus, we can solve the system exactly between those
   points").
+
+The quaternion kinematics live here once, batched over agents, and are shared with the
+vectorized form (:class:`~drake_consensus.systems.swarm.KinematicSwarm`):
+:func:`poses_from_kinematic_state` and :func:`kinematic_state_derivative`. Both are written
+with elementwise operations only (no BLAS products, whose rounding depends on the batch size),
+so row ``i`` of a batch of ``n`` agents is bit for bit the result for agent ``i`` alone: the
+per-agent and the swarm diagrams integrate the same ODE to the last bit.
 """
 
 from __future__ import annotations
@@ -18,9 +25,129 @@ from .. import lie
 from .._checks import check_nonnegative, check_poses, check_positive, check_shape
 from ..layout import POSE_SIZE, pack_poses, unpack_poses
 
-__all__ = ["KinematicAgent", "SampledKinematicAgent"]
+__all__ = [
+    "STATE_SIZE",
+    "KinematicAgent",
+    "SampledKinematicAgent",
+    "kinematic_state_derivative",
+    "poses_from_kinematic_state",
+]
 
 _TWIST_SIZE = 6
+
+STATE_SIZE = 7
+"""Continuous states per agent: ``[q_wxyz (4), T (3)]``."""
+
+
+# -- the quaternion kinematics (numpy, batched over agents) ----------------------------------
+
+
+def _quaternion_tables():
+    """Index tables of the two bilinear maps of the kinematics (``w, x, y, z = 0, 1, 2, 3``).
+
+    ``|q|^2 R(q / |q|)`` entry ``e`` (row-major) is ``(P[A] + P[B]) + S (P[C] + P[D])`` with
+    ``P = (q q^T).ravel()`` and ``ROT_INDEX[:, e] = (A, C, B, D)``, ``ROT_SIGN[e] = S`` (so
+    that ``P[A] + P[B]`` and ``P[C] + P[D]`` are the two gathered pairs); ``|q|^2`` is entry
+    0 of the first pair plus entry 0 of the second (``(ww + xx) + (yy + zz)``).
+    ``1/2 q (x) [0, omega]`` row ``k`` is ``sum_t DQ_SIGN[t, k] Q[DQ_INDEX[t, k]]`` with
+    ``Q = (q omega^T).ravel()`` (Hamilton product).
+    """
+    w, x, y, z = range(4)
+
+    def qq(j, k):
+        return 4 * j + k
+
+    # (A, B, sign, C, D): R_e |q|^2 = (q_A + q_B) + sign (q_C + q_D) (products of pairs)
+    rot_terms = [
+        ((w, w), (x, x), -1, (y, y), (z, z)),  # R00 = ww + xx - yy - zz
+        ((x, y), (y, x), -1, (w, z), (z, w)),  # R01 = 2 (xy - wz)
+        ((x, z), (z, x), +1, (w, y), (y, w)),  # R02 = 2 (xz + wy)
+        ((x, y), (y, x), +1, (w, z), (z, w)),  # R10 = 2 (xy + wz)
+        ((w, w), (y, y), -1, (x, x), (z, z)),  # R11 = ww - xx + yy - zz
+        ((y, z), (z, y), -1, (w, x), (x, w)),  # R12 = 2 (yz - wx)
+        ((x, z), (z, x), -1, (w, y), (y, w)),  # R20 = 2 (xz - wy)
+        ((y, z), (z, y), +1, (w, x), (x, w)),  # R21 = 2 (yz + wx)
+        ((w, w), (z, z), -1, (x, x), (y, y)),  # R22 = ww - xx - yy + zz
+    ]
+    # rows A, C, B, D, so that g[:, :2] + g[:, 2:] = (P[A] + P[B], P[C] + P[D])
+    rot_index = np.array([[qq(*t[k]) for t in rot_terms] for k in (0, 3, 1, 4)])
+    rot_sign = np.array([t[2] for t in rot_terms], dtype=float)
+
+    def qo(j, k):
+        return 3 * j + k
+
+    # q (x) [0, o] = [-x o0 - y o1 - z o2, w o0 + y o2 - z o1, w o1 + z o0 - x o2,
+    #                 w o2 + x o1 - y o0]
+    dq_index = np.array(
+        [
+            [qo(x, 0), qo(w, 0), qo(w, 1), qo(w, 2)],
+            [qo(y, 1), qo(y, 2), qo(z, 0), qo(x, 1)],
+            [qo(z, 2), qo(z, 1), qo(x, 2), qo(y, 0)],
+        ]
+    )
+    dq_sign = 0.5 * np.array([[-1, 1, 1, 1], [-1, 1, 1, 1], [-1, -1, -1, -1]], dtype=float)
+    for table in (rot_index, rot_sign, dq_index, dq_sign):
+        table.flags.writeable = False
+    return rot_index, rot_sign, dq_index, dq_sign
+
+
+_ROT_INDEX, _ROT_SIGN, _DQ_INDEX, _DQ_SIGN = _quaternion_tables()
+
+
+def poses_from_kinematic_state(x: np.ndarray) -> np.ndarray:
+    """The ``(n, 12)`` pose rows ``[R(q/|q|).ravel(), T]`` of kinematic states ``x (n, 7)``.
+
+    The homogeneous quaternion-to-rotation map ``R(q / |q|) = (quadratic form of q) / |q|^2``;
+    equal to ``lie.quaternion_to_rotation`` to rounding. Unchecked fast path (a zero quaternion
+    gives NaN); row ``i`` does not depend on the other rows, bit for bit.
+    """
+    q = x[:, :4]
+    n = q.shape[0]
+    g = (q[:, :, None] * q[:, None, :]).reshape(n, 16)[:, _ROT_INDEX]  # (n, 4, 9)
+    pairs = g[:, :2] + g[:, 2:]  # (n, 2, 9): (P[A] + P[B]), (P[C] + P[D])
+    norm2 = pairs[:, 0, 0] + pairs[:, 1, 0]  # (ww + xx) + (yy + zz)
+    pairs[:, 1] *= _ROT_SIGN
+    out = np.empty((n, 12))
+    np.divide(pairs[:, 0] + pairs[:, 1], norm2[:, None], out=out[:, :9])
+    out[:, 9:] = x[:, 4:]
+    return out
+
+
+def kinematic_state_derivative(
+    x: np.ndarray, xi: np.ndarray, norm_stabilization: float = 1.0, poses: np.ndarray | None = None
+) -> np.ndarray:
+    """``dx/dt (n, 7)`` of kinematic states ``x = [q_wxyz, T] (n, 7)`` under twists ``xi (n, 6)``.
+
+    The equations of :class:`KinematicAgent` (and of ``KinematicSwarm``), batched over agents::
+
+        dq/dt = 1/2 q (x) [0, omega] + lambda (1 - |q|^2) q
+        dT/dt = R(q / |q|) v
+
+    (Hamilton product; the second term, ``lambda = norm_stabilization``, makes ``|q| = 1``
+    attracting without changing ``R(q/|q|)``): ``dG/dt = G xi^`` of docs/conventions.md.
+    ``poses`` may pass the ``(n, 12)`` rows of :func:`poses_from_kinematic_state` of ``x`` if
+    they are at hand (the systems pass their cached pose output). Unchecked fast path; row ``i``
+    does not depend on the other rows, bit for bit.
+    """
+    q = x[:, :4]
+    n = q.shape[0]
+    if poses is None:
+        poses = poses_from_kinematic_state(x)
+    out = np.empty((n, STATE_SIZE))
+    g = (q[:, :, None] * xi[:, None, :3]).reshape(n, 12)[:, _DQ_INDEX]  # (n, 3, 4)
+    g *= _DQ_SIGN
+    q_dot = out[:, :4]
+    np.add(g[:, 0], g[:, 1], out=q_dot)
+    q_dot += g[:, 2]
+    if norm_stabilization != 0.0:
+        qq = q * q
+        q_dot += (norm_stabilization * (1.0 - ((qq[:, 0] + qq[:, 1]) + (qq[:, 2] + qq[:, 3]))))[
+            :, None
+        ] * q
+    Rv = poses[:, :9].reshape(n, 3, 3) * xi[:, None, 3:]  # R_kl v_l
+    np.add(Rv[:, :, 0], Rv[:, :, 1], out=out[:, 4:])
+    out[:, 4:] += Rv[:, :, 2]
+    return out
 
 
 def _check_single_pose(value, name: str) -> np.ndarray:
@@ -104,24 +231,23 @@ class KinematicAgent(LeafSystem):
         context.SetContinuousState(self._pose_to_state(G))
 
     def GetPose(self, context) -> np.ndarray:
-        """The pose ``G (4, 4)`` in this system's ``context`` (rotation from ``q / |q|``)."""
-        x = context.get_continuous_state_vector().CopyToVector()
-        return lie.make_pose(lie.quaternion_to_rotation(x[:4]), x[4:])
+        """The pose ``G (4, 4)`` in this system's ``context`` (rotation from ``q / |q|``).
+
+        The value of the ``pose`` output, unpacked.
+        """
+        return unpack_poses(self._pose_port.Eval(context), 1)[0]
 
     def _CalcPose(self, context, output) -> None:
         x = context.get_continuous_state_vector().CopyToVector()
-        R = lie.quaternion_to_rotation(x[:4])
-        output.SetFromVector(np.concatenate([R.ravel(), x[4:]]))
+        output.SetFromVector(poses_from_kinematic_state(x.reshape(1, STATE_SIZE))[0])
 
     def DoCalcTimeDerivatives(self, context, derivatives) -> None:
-        x = context.get_continuous_state_vector().CopyToVector()
-        xi = self._twist_port.Eval(context)
-        q = x[:4]
-        omega, v = xi[:3], xi[3:]
-        q_dot = 0.5 * lie.quaternion_multiply(q, np.array([0.0, omega[0], omega[1], omega[2]]))
-        q_dot += self._lambda * (1.0 - q @ q) * q
-        T_dot = lie.quaternion_to_rotation(q) @ v
-        derivatives.get_mutable_vector().SetFromVector(np.concatenate([q_dot, T_dot]))
+        x = context.get_continuous_state_vector().CopyToVector().reshape(1, STATE_SIZE)
+        xi = self._twist_port.Eval(context).reshape(1, _TWIST_SIZE)
+        # The pose output is cached in this context (the controllers have just read it).
+        pose = self._pose_port.Eval(context).reshape(1, POSE_SIZE)
+        x_dot = kinematic_state_derivative(x, xi, self._lambda, pose)
+        derivatives.get_mutable_vector().SetFromVector(x_dot[0])
 
 
 class SampledKinematicAgent(LeafSystem):

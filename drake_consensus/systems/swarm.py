@@ -7,8 +7,10 @@ agents' laws, both batched over the leading agent axis (docs/conventions.md). Se
 scenario with ``form: swarm``; the switching-topology and measurement blocks are shared.
 
 * :class:`KinematicSwarm`: continuous state ``7 n`` = per agent ``[q_wxyz, T]`` in agent order,
-  exactly the stacked states of ``n`` ``KinematicAgent`` blocks (same derivative, including the
-  quaternion norm-stabilisation term), so an integrator sees the identical state vector.
+  exactly the stacked states of ``n`` ``KinematicAgent`` blocks, with the same derivative
+  function (``kinematic_agent.kinematic_state_derivative``, re-exported here, including the
+  quaternion norm-stabilisation term; bit for bit the per-agent rows), so an integrator sees
+  the identical state vector and derivative.
 * :class:`SampledKinematicSwarm`: exact sampled-data plant, ``G_i <- G_i exp(h xi_i^)`` every
   ``period`` (discrete state ``12 n``).
 * :class:`SwarmConsensusController`: ``laws.evaluate_law`` over the :class:`~edges.EdgeList`
@@ -34,6 +36,7 @@ from .._checks import as_float_array, check_nonnegative, check_poses, check_posi
 from ..edges import EdgeList
 from ..layout import POSE_SIZE, pack_poses, unpack_poses
 from ..lie import project_to_rotation, rotation_to_quaternion, se3_exp
+from .kinematic_agent import STATE_SIZE, kinematic_state_derivative, poses_from_kinematic_state
 
 __all__ = [
     "AddKinematicSwarm",
@@ -47,99 +50,10 @@ __all__ = [
     "poses_from_kinematic_state",
 ]
 
-STATE_SIZE = 7
-"""Continuous states per agent: ``[q_wxyz (4), T (3)]``."""
-
 TWIST_SIZE = 6
 
 
-# -- maths (numpy, batched over agents) ------------------------------------------------------
-
-
-def _quaternion_tables():
-    """Constant tables of the two bilinear maps of the kinematics.
-
-    ``R(q / |q|).ravel() = (q q^T).ravel() @ ROT / |q|^2`` (the homogeneous form of the
-    quaternion-to-rotation map, equal to ``lie.quaternion_to_rotation``) and
-    ``1/2 q (x) [0, omega] = (q omega^T).ravel() @ DQ`` (Hamilton product).
-    """
-    w, a, b, c = range(4)
-    rot = np.zeros((4, 4, 9))
-    # (row-major entry of R, [(sign, j, k), ...]) with R_e = sum sign q_j q_k
-    terms = {
-        0: [(1, w, w), (1, a, a), (-1, b, b), (-1, c, c)],
-        1: [(2, a, b), (-2, w, c)],
-        2: [(2, a, c), (2, w, b)],
-        3: [(2, a, b), (2, w, c)],
-        4: [(1, w, w), (-1, a, a), (1, b, b), (-1, c, c)],
-        5: [(2, b, c), (-2, w, a)],
-        6: [(2, a, c), (-2, w, b)],
-        7: [(2, b, c), (2, w, a)],
-        8: [(1, w, w), (-1, a, a), (-1, b, b), (1, c, c)],
-    }
-    for entry, products in terms.items():
-        for sign, j, k in products:
-            rot[j, k, entry] += sign
-    dq = np.zeros((4, 3, 4))
-    # q (x) [0, o] = [-a o0 - b o1 - c o2, w o0 + b o2 - c o1,
-    #                 w o1 - a o2 + c o0, w o2 + a o1 - b o0]
-    for row, products in enumerate(
-        [
-            [(-1, a, 0), (-1, b, 1), (-1, c, 2)],
-            [(1, w, 0), (1, b, 2), (-1, c, 1)],
-            [(1, w, 1), (-1, a, 2), (1, c, 0)],
-            [(1, w, 2), (1, a, 1), (-1, b, 0)],
-        ]
-    ):
-        for sign, j, k in products:
-            dq[j, k, row] += 0.5 * sign
-    return rot.reshape(16, 9), dq.reshape(12, 4)
-
-
-_ROT, _DQ = _quaternion_tables()
-
-
-def poses_from_kinematic_state(x: np.ndarray) -> np.ndarray:
-    """The ``(n, 12)`` pose rows ``[R(q/|q|).ravel(), T]`` of kinematic states ``x (n, 7)``.
-
-    Unchecked fast path (a zero quaternion gives NaN); equal to ``lie.quaternion_to_rotation``
-    to rounding.
-    """
-    q = x[:, :4]
-    n = q.shape[0]
-    out = np.empty((n, POSE_SIZE))
-    norm2 = (q * q).sum(axis=1)
-    np.divide((q[:, :, None] * q[:, None, :]).reshape(n, 16) @ _ROT, norm2[:, None], out[:, :9])
-    out[:, 9:] = x[:, 4:]
-    return out
-
-
-def kinematic_state_derivative(
-    x: np.ndarray, xi: np.ndarray, norm_stabilization: float = 1.0, poses: np.ndarray | None = None
-) -> np.ndarray:
-    """``dx/dt (n, 7)`` of kinematic states ``x = [q_wxyz, T] (n, 7)`` under twists ``xi (n, 6)``.
-
-    The equations of ``KinematicAgent``, batched over agents::
-
-        dq/dt = 1/2 q (x) [0, omega] + lambda (1 - |q|^2) q
-        dT/dt = R(q / |q|) v
-
-    (Hamilton product; the second term, ``lambda = norm_stabilization``, makes ``|q| = 1``
-    attracting without changing ``R(q/|q|)``): ``dG/dt = G xi^`` of docs/conventions.md.
-    ``poses`` may pass the ``(n, 12)`` rows of :func:`poses_from_kinematic_state` of ``x`` if
-    they are at hand. Unchecked fast path.
-    """
-    q = x[:, :4]
-    n = q.shape[0]
-    if poses is None:
-        poses = poses_from_kinematic_state(x)
-    out = np.empty((n, STATE_SIZE))
-    out[:, :4] = (q[:, :, None] * xi[:, None, :3]).reshape(n, 12) @ _DQ
-    if norm_stabilization != 0.0:
-        out[:, :4] += (norm_stabilization * (1.0 - (q * q).sum(axis=1)))[:, None] * q
-    R = poses[:, :9].reshape(n, 3, 3)
-    out[:, 4:] = (R @ xi[:, 3:, None])[:, :, 0]
-    return out
+# -- checks ----------------------------------------------------------------------------------
 
 
 def _check_initial_poses(initial_poses) -> np.ndarray:
@@ -417,9 +331,11 @@ class SwarmConsensusController(LeafSystem):
         return self._edge_list.Eval(context)
 
     def _CalcTwists(self, context, output) -> None:
-        G = unpack_poses(self._poses.Eval(context), self.num_agents)
-        xi = laws.evaluate_law(self._law, G, self._edge_list.Eval(context), self._G_star)
-        output.SetFromVector(np.asarray(xi).ravel())
+        # The pose bus is read in place (laws.evaluate_law_packed), no (n, 4, 4) unpacking.
+        xi = laws.evaluate_law_packed(
+            self._law, self._poses.Eval(context), self._edge_list.Eval(context), self._G_star
+        )
+        output.SetFromVector(xi.ravel())
 
 
 # -- builders ---------------------------------------------------------------------------------
