@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import pathlib
+import re
 import shutil
 import subprocess
 import sys
@@ -163,6 +164,15 @@ def _run_command(args) -> int:
     return 0
 
 
+def _short_class_names(dot_text: str) -> str:
+    """Drop the module path of Python leaf systems in Graphviz labels (``a.b.Class`` -> ``Class``).
+
+    Drake labels a Python system with its fully qualified class name, which makes the boxes of
+    the drawing several times wider than their ports; the system names (``agent_0``, ...) stay.
+    """
+    return re.sub(r"<B>(?:[A-Za-z_]\w*\.)+([A-Za-z_]\w*)</B>", r"<B>\1</B>", dot_text)
+
+
 def _draw_command(args) -> int:
     from .builders import build_diagram
 
@@ -182,7 +192,7 @@ def _draw_command(args) -> int:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         built = build_diagram(scenario)
-    dot_text = built.diagram.GetGraphvizString(max_depth=args.max_depth)
+    dot_text = _short_class_names(built.diagram.GetGraphvizString(max_depth=args.max_depth))
     output.parent.mkdir(parents=True, exist_ok=True)
     if fmt == "dot":
         output.write_text(dot_text)
