@@ -11,7 +11,7 @@
 # Agents: a 6U-CubeSat-like body, 12 kg, 0.1 x 0.2 x 0.3 m, asymmetric inertia with small
 # products of inertia (principal moments 0.0496, 0.1001, 0.1303 kg m^2, triangle inequality holds).
 # The laws cancel the gyroscopic term, so the closed loop does not depend on J or m (they set the
-# torques and forces: up to ~0.1 N m and ~10 N here, at the paper's time scale).
+# torques and forces: at most 0.52 N m and 96 N here, at t = 0, at the paper's time scale of seconds).
 # Initial conditions: rotations uniform on the ball B_{0.2}(I) (max |x_i(0)| = 0.195 rad),
 # translations uniform on the unit cube, zero initial velocities.
 #

@@ -4,7 +4,10 @@ Subcommands:
 
 - ``run SCENARIO.yaml [--output DIR] [--horizon T] [--seed S]``: simulate, write
   ``result.npz``, the plots (PNG) and the resolved ``scenario.yaml`` into DIR, print a summary
-  with the final disagreement;
+  with the final disagreement. Plots: ``formation_vs_consensus``, ``translations``,
+  ``disagreement`` always; ``rotation_errors`` (Fig. 2) on the kinematic level;
+  ``dynamic_consensus`` (the Section 7 figure) and ``velocities`` on the dynamic level;
+  ``sampled`` with sampled measurements;
 - ``draw SCENARIO.yaml [--output FILE.svg] [--max-depth N]``: the block diagram through
   Graphviz's ``dot`` (``.svg``, ``.png``, ``.pdf`` or ``.dot`` for the raw text);
 - ``montecarlo ...`` (:mod:`drake_consensus.montecarlo`) and ``reproduce ...``
@@ -140,12 +143,18 @@ def _run_command(args) -> int:
     npz = result.save(output / "result.npz")
     written = [npz, output / "scenario.yaml"]
     if not args.no_plots:
-        figures = {
-            "formation_vs_consensus": plotting.plot_formation_vs_consensus(result),
-            "rotation_errors": plotting.plot_rotation_errors(result),
-            "translations": plotting.plot_translations(result),
-            "disagreement": plotting.plot_disagreement(result),
-        }
+        if scenario.level == "dynamic":
+            figures = {
+                "dynamic_consensus": plotting.plot_dynamic_consensus([result]),
+                "velocities": plotting.plot_velocities(result),
+            }
+        else:
+            figures = {"rotation_errors": plotting.plot_rotation_errors(result)}
+        figures.update(
+            formation_vs_consensus=plotting.plot_formation_vs_consensus(result),
+            translations=plotting.plot_translations(result),
+            disagreement=plotting.plot_disagreement(result),
+        )
         if result.sample_times.size:
             figures["sampled"] = plotting.plot_sampled(result)
         for name, fig in figures.items():

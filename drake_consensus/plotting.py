@@ -7,6 +7,9 @@
   markers at the samples, switching times as light vertical lines);
 - :func:`plot_translations`: the translations ``T~_i`` and their disagreement;
 - :func:`plot_disagreement`: max geodesic and translation disagreement, log scale;
+- :func:`plot_dynamic_consensus`: the Section 7 figure "Convergence to consensus" (one row per
+  law pair: ``|x_i - x_1|`` left, ``|T_i - T_1|`` right, i = 2..n);
+- :func:`plot_velocities`: ``|omega_i(t)|`` and ``|v_i(t)|`` of the body twists;
 - :func:`save_figure`: write a PNG and close the figure.
 
 Agents are numbered 1..n in legends, as in the paper (index 0 in the arrays is agent 1).
@@ -23,12 +26,17 @@ from .results import SimulationResult
 
 __all__ = [
     "plot_disagreement",
+    "plot_dynamic_consensus",
     "plot_formation_vs_consensus",
     "plot_rotation_errors",
     "plot_sampled",
     "plot_translations",
+    "plot_velocities",
     "save_figure",
 ]
+
+_LINE_STYLES = ("-", "--", "-.", ":")
+"""Per-agent line styles where curves of different agents may coincide."""
 
 _LOG_FLOOR = 1e-16
 """Values below this are clipped before a log-scale plot (exact zeros, e.g. agent 1 itself)."""
@@ -271,6 +279,100 @@ def plot_disagreement(result: SimulationResult, *, title=None):
     ax.set_ylabel("disagreement")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="small")
+    fig.suptitle(title if title is not None else _title(result))
+    return fig
+
+
+def _results_and_titles(results, titles):
+    if isinstance(results, SimulationResult):
+        results = [results]
+    results = [_check_result(r, f"results[{k}]") for k, r in enumerate(results)]
+    if not results:
+        raise ValueError("results must hold at least one SimulationResult")
+    if titles is None:
+        titles = [_title(r, f"result {k + 1}") for k, r in enumerate(results)]
+    elif isinstance(titles, str):
+        titles = [titles]
+    titles = list(titles)
+    if len(titles) != len(results):
+        raise ValueError(
+            f"titles must have {len(results)} entries (one per result), got {len(titles)}"
+        )
+    return results, titles
+
+
+def plot_dynamic_consensus(results, titles=None, *, log: bool = True, suptitle=None):
+    """The paper's Section 7 figure "Convergence to consensus": one row per law pair.
+
+    Row k shows ``results[k]``: left the Euclidean distance ``|x_i(t) - x_1(t)|`` [rad] of the
+    axis-angle vectors ``x_i = so3_log(R_i)`` (not the geodesic distance), right
+    ``|T_i(t) - T_1(t)|`` [m], for i = 2..n (agent 1 is the reference). With a formation the
+    formation coordinates ``x~_i``, ``T~_i`` are used (their consensus is the formation).
+    Columns share their y axis across rows, so the law pairs compare at a glance; log scale
+    with ``log`` (values below 1e-16 are clipped).
+
+    Args:
+        results: a SimulationResult or a sequence of them (e.g. (18)+(20), then (19)+(20)).
+        titles: one title per row (default: each result's scenario name and law).
+        log: log-scale y axes.
+        suptitle: optional title of the whole figure.
+    """
+    from matplotlib.figure import Figure
+
+    results, titles = _results_and_titles(results, titles)
+    rows = len(results)
+    fig = Figure(figsize=(10.5, 3.0 * rows + 0.8), layout="constrained")
+    axes = fig.subplots(rows, 2, squeeze=False, sharex=True, sharey="col")
+    for (left, right), result, title in zip(axes, results, titles, strict=True):
+        tilde = result.formation is not None
+        x_label = r"$|\tilde x_i - \tilde x_1|$ [rad]" if tilde else r"$|x_i - x_1|$ [rad]"
+        T_label = r"$|\tilde T_i - \tilde T_1|$ [m]" if tilde else r"$|T_i - T_1|$ [m]"
+        n = result.num_agents
+        for ax, values in ((left, result.axis_angle_error()), (right, result.translation_error())):
+            for i in range(1, n):  # line styles tell apart agents whose curves coincide
+                ax.plot(
+                    result.times,
+                    np.maximum(values[:, i], _LOG_FLOOR) if log else values[:, i],
+                    label=f"agent {i + 1}",
+                    color=_agent_color(i, n),
+                    linestyle=_LINE_STYLES[(i - 1) % len(_LINE_STYLES)],
+                )
+            if log:
+                ax.set_yscale("log")
+        left.set_ylabel(x_label)
+        right.set_ylabel(T_label)
+        left.set_title(f"{title}\nrotations (axis-angle vectors)", fontsize="medium")
+        right.set_title(f"{title}\ntranslations", fontsize="medium")
+        for ax in (left, right):
+            ax.grid(True, alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("time t [s]")
+    _legend(fig, max(r.num_agents for r in results))
+    if suptitle:
+        fig.suptitle(suptitle)
+    return fig
+
+
+def plot_velocities(result: SimulationResult, *, log: bool = False, title=None):
+    """Body speeds ``|omega_i(t)|`` [rad/s] (left) and ``|v_i(t)|`` [m/s] (right), i = 1..n.
+
+    On the dynamic level these are the agents' states (the closed loops of Section 7 end at
+    rest: they go to zero); on the kinematic level the commanded twists. Raises
+    ``ValueError`` when ``result`` has no velocities.
+    """
+    result = _check_result(result)
+    omega, v = result.speeds()
+    fig, axes = _figure(1, 2, height=3.8)
+    _agent_lines(axes[0, 0], result.times, omega, log=log)
+    axes[0, 0].set_ylabel(r"$|\omega_i|$ [rad/s]")
+    axes[0, 0].set_title("body angular velocity")
+    _agent_lines(axes[0, 1], result.times, v, log=log)
+    axes[0, 1].set_ylabel(r"$|v_i|$ [m/s]")
+    axes[0, 1].set_title("body linear velocity")
+    for ax in axes[0]:
+        ax.set_xlabel("time t [s]")
+        ax.grid(True, alpha=0.3)
+    _legend(fig, result.num_agents)
     fig.suptitle(title if title is not None else _title(result))
     return fig
 

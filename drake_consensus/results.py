@@ -19,7 +19,13 @@ Metrics (all vectorised over time and agent pairs; chunked over time to bound me
 - :meth:`~SimulationResult.max_angle`: ``max_i d(I, R~_i)`` (m,), the radius q of the smallest
   ball ``B_q(I)`` holding all rotations;
 - :meth:`~SimulationResult.translation_disagreement`: ``max_{i,j} ||T~_i - T~_j||`` (m,) [m];
-- :meth:`~SimulationResult.formation_error`: ``max_{i,j} ||G_i^-1 G_j - G_i*^-1 G_j*||_F`` (m,).
+- :meth:`~SimulationResult.formation_error`: ``max_{i,j} ||G_i^-1 G_j - G_i*^-1 G_j*||_F`` (m,);
+- :meth:`~SimulationResult.rotation_vectors`: the axis-angle vectors ``x~_i = so3_log(R~_i)``
+  (m, n, 3) [rad];
+- :meth:`~SimulationResult.axis_angle_error`: ``|x~_i - x~_1|`` (m, n) [rad] and
+  :meth:`~SimulationResult.translation_error`: ``|T~_i - T~_1|`` (m, n) [m], the two columns of
+  the paper's Figure "Convergence to consensus" (Section 7);
+- :meth:`~SimulationResult.speeds`: ``|omega_i|`` [rad/s] and ``|v_i|`` [m/s] (m, n) each.
 
 Agent "1" of the paper is index 0 here.
 """
@@ -32,7 +38,7 @@ import pathlib
 
 import numpy as np
 
-from .lie import so3_angle
+from .lie import so3_angle, so3_log
 
 __all__ = ["SimulationResult"]
 
@@ -224,6 +230,42 @@ class SimulationResult:
             actual = Gi @ G[sl][:, j]
             out[sl] = np.linalg.norm(actual - desired, axis=(-2, -1)).max(axis=1)
         return out
+
+    def rotation_vectors(self) -> np.ndarray:
+        """Axis-angle vectors ``x~_i(t) = so3_log(R~_i(t))`` ``(m, n, 3)`` [rad], ``|x~_i| <= pi``.
+
+        The paper's ``x_i`` of Section 7 (formation coordinates ``R~_i = R_i R_i*^T``; the
+        rotations themselves without a formation). At angle pi the sign of the axis is arbitrary.
+        """
+        R = self.formation_coordinates()[..., :3, :3]
+        return so3_log(R, check=False)
+
+    def axis_angle_error(self) -> np.ndarray:
+        """``|x~_i(t) - x~_1(t)|`` ``(m, n)`` [rad]: left column of the Section 7 figure.
+
+        The Euclidean distance of the axis-angle vectors (not the geodesic distance
+        ``d(R~_i, R~_1)``, see :meth:`max_geodesic_disagreement`); column 0 (agent 1) is zero.
+        """
+        x = self.rotation_vectors()
+        return np.linalg.norm(x - x[:, :1], axis=-1)
+
+    def translation_error(self) -> np.ndarray:
+        """``|T~_i(t) - T~_1(t)|`` ``(m, n)`` [m]: right column of the Section 7 figure."""
+        T = self.formation_coordinates()[..., :3, 3]
+        return np.linalg.norm(T - T[:, :1], axis=-1)
+
+    def speeds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(|omega_i(t)|, |v_i(t)|)``, each ``(m, n)``, of the body twists (rad/s, m/s).
+
+        Raises ``ValueError`` when the result has no velocities.
+        """
+        if self.velocities is None:
+            raise ValueError(
+                "velocities: this result has none (simulate a scenario, or pass velocities "
+                "of shape (m, n, 6))"
+            )
+        xi = self.velocities
+        return np.linalg.norm(xi[..., :3], axis=-1), np.linalg.norm(xi[..., 3:], axis=-1)
 
     def final_summary(self) -> dict:
         """The last sample's disagreements (rad, m) and formation error, as plain floats."""

@@ -20,10 +20,37 @@ from .layout import unpack_poses
 from .results import SimulationResult
 from .scenario import Scenario, dump_scenario, load_scenario
 
-__all__ = ["make_simulator", "simulate"]
+__all__ = ["describe_dynamic_law", "make_simulator", "simulate"]
 
 HORIZON_SLACK = 1e-9
 """Relative slack past the horizon (a log sample at ``horizon (1 + slack)`` still counts)."""
+
+
+def describe_dynamic_law(law) -> str:
+    """A short label of a ``DynamicLawSpec``: ``"laws (19)+(20), sin, k = 3"``.
+
+    (18) has no gain; the gains ``k_i`` of (19) and (20) are shown (once when equal).
+    """
+    parts, gains = [], []
+    if law.rotation == "absolute":
+        parts.append("(18)")
+    elif law.rotation == "relative":
+        parts.append("(19)")
+        gains.append(("k_tau", law.rotation_gain))
+    if law.translation == "force":
+        parts.append("(20)")
+        gains.append(("k_f", law.translation_gain))
+    if not parts:
+        return "no torque or force"
+    text = ("laws " if len(parts) > 1 else "law ") + "+".join(parts)
+    if law.rotation == "relative":
+        text += f", {law.representation}"
+    values = {k for _, k in gains}
+    if len(values) == 1:
+        text += f", k = {gains[0][1]:g}"
+    elif gains:
+        text += ", " + ", ".join(f"{name} = {k:g}" for name, k in gains)
+    return text
 
 
 def make_simulator(built: BuiltDiagram, scenario: Scenario | None = None):
@@ -126,14 +153,17 @@ def simulate(scenario_or_built, *, horizon: float | None = None) -> SimulationRe
         h = float(scenario.measurement.sampling_period)
         if h > 0:
             sample_times = h * np.arange(int(np.floor(horizon / h * (1 + 1e-12))) + 1)
-        law = scenario.law if scenario.level == "kinematic" else scenario.dynamic.law
-        describe = getattr(law, "describe", None)
+        if scenario.level == "kinematic":
+            describe = getattr(scenario.law, "describe", None)
+            law_text = describe() if callable(describe) else repr(scenario.law)
+        else:
+            law_text = describe_dynamic_law(scenario.dynamic.law)
         metadata.update(
             level=scenario.level,
             form=scenario.form,
             seed=scenario.seed,
             num_agents=scenario.num_agents,
-            law=describe() if callable(describe) else repr(law),
+            law=law_text,
             noise_seed=None if realization is None else realization.noise_seed,
         )
     return SimulationResult(
