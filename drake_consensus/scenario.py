@@ -33,7 +33,7 @@ from . import graphs
 from ._checks import check_poses
 from .dynamic_laws import DynamicLawSpec
 from .laws import LawSpec
-from .lie import make_pose, random_rotations, so3_angle
+from .lie import make_pose, random_rotations, so3_angle, so3_log
 from .representations import get_representation
 
 __all__ = [
@@ -830,8 +830,8 @@ def _law_region(s: Scenario):
 def region_warnings(s: Scenario, realization: Realization) -> list[str]:
     """Human-readable reasons why the paper's guarantees may not apply to this realization."""
     messages = []
-    if s.level != "kinematic":
-        return messages
+    if s.level == "dynamic":
+        return _dynamic_region_warnings(s, realization)
     region = _law_region(s)
     if region is not None:
         radius, relative, reference = region
@@ -851,5 +851,83 @@ def region_warnings(s: Scenario, realization: Realization) -> list[str]:
         messages.append(
             "law (13) (translation: absolute) does not guarantee translation consensus in general "
             "(see the paper's counterexample in Section 'Translations')"
+        )
+    return messages
+
+
+def _dynamic_region_warnings(s: Scenario, realization: Realization) -> list[str]:
+    """Why Proposition thm:4 ((18)) or thm:5 ((19)) may not apply to this realization.
+
+    Evaluated on the formation coordinates (``R~_i``, ``omega~_i = R_i* omega_i``; the poses
+    and velocities themselves without a formation), with the balls read as norm balls:
+
+    * (18): thm:4 needs a strongly connected graph and ``max_i |(x_i, omega-bar_i)| < pi``;
+    * (19): thm:5 needs a quasi-strongly connected graph, ``r1 = max_i |x_i| < r/2`` (``r`` the
+      injectivity radius of the representation; the law is invariant under a common rotation,
+      so the smallest ``r1`` over re-centrings ``R_k^T R_i`` counts) and a gain above the
+      sufficient bound ``k_i > q / (r/2 - r1)``, ``q = max_i |omega-bar'_i|``. The proof's
+      ``k >= q r2 / (r2 - r1)`` is not sufficient for r2 < 1 (tests/test_dynamic_closed_loop.py).
+
+    The force law (20) converges for every initial condition on a QSC graph.
+    """
+    from . import dynamic_laws as dl
+
+    messages = []
+    law = s.dynamic.law
+    A = realization.initial_adjacency
+    G = realization.initial_poses
+    xi = realization.initial_velocities
+    omega, v = xi[:, :3], xi[:, 3:]
+    if realization.formation is not None:
+        G, omega, v = dl.formation_coordinates(G, omega, v, realization.formation)
+    R = G[:, :3, :3]
+    qsc = graphs.is_quasi_strongly_connected(A)
+    if law.rotation == "absolute":
+        if not graphs.is_strongly_connected(A):
+            kind = "quasi-strongly connected" if qsc else "not quasi-strongly connected"
+            messages.append(
+                "proposition:thm:4 (torque law (18)) needs a strongly connected graph, this one "
+                f"is {kind}: convergence is not guaranteed by the paper"
+            )
+        x = so3_log(R, check=False)
+        w_bar = dl.omega_bar(R, omega, A)
+        radius = float(np.sqrt((x**2).sum(axis=1) + (w_bar**2).sum(axis=1)).max())
+        if radius >= math.pi:
+            messages.append(
+                f"initial max_i |(x_i, omega-bar_i)| = {radius:.4g} >= pi: proposition:thm:4 "
+                "(torque law (18)) needs the ball B_{q,6}, q < pi"
+            )
+    elif law.rotation == "relative":
+        if not qsc:
+            messages.append(
+                "proposition:thm:5 (torque law (19)) needs a quasi-strongly connected graph: "
+                "convergence is not guaranteed"
+            )
+        half = get_representation(law.representation).injectivity_radius / 2
+        centred = np.swapaxes(R, -1, -2)[:, None] @ R[None, :]  # [k, i] = R_k^T R_i
+        r1 = min(
+            float(so3_angle(R, check=False).max()),
+            float(so3_angle(centred, check=False).max(axis=1).min()),
+        )
+        q = float(
+            np.linalg.norm(dl.omega_bar_relative(R, omega, A, law.representation), axis=1).max()
+        )
+        if r1 >= half:
+            messages.append(
+                f"initial rotations reach r1 = {r1:.4g} rad (after the best common rotation): "
+                f"proposition:thm:5 (torque law (19), representation {law.representation!r}) "
+                f"needs r1 < r/2 = {half:.4g}"
+            )
+        elif law.rotation_gain <= q / (half - r1):
+            messages.append(
+                f"dynamic.law.rotation_gain = {law.rotation_gain:g} is not above the sufficient "
+                f"bound q / (r/2 - r1) = {q / (half - r1):.4g} of proposition:thm:5 (torque law "
+                f"(19); q = max_i |omega-bar'_i(0)| = {q:.4g}, r1 = {r1:.4g}, r/2 = {half:.4g}): "
+                "the invariance of the ball, hence convergence, is not guaranteed"
+            )
+    if law.translation == "force" and not qsc:
+        messages.append(
+            "force law (20) reaches translation consensus on quasi-strongly connected graphs; "
+            "this graph is not one"
         )
     return messages
