@@ -18,6 +18,7 @@
 from __future__ import annotations
 
 import pathlib
+import re
 import warnings
 
 import numpy as np
@@ -332,8 +333,9 @@ def test_region_warnings_of_thm4_and_thm5():
         realize(load_scenario(RELATIVE, {"initial.max_angle": 0.5}))
     with pytest.warns(ScenarioWarning, match=r"thm:5 \(torque law \(19\).*needs r1 < r/2"):
         realize(load_scenario(RELATIVE, {"initial.max_angle": 1.5}))
-    with pytest.warns(ScenarioWarning, match=r"\(x_i, omega-bar_i\)\| = .* >= pi"):
-        realize(load_scenario(ABSOLUTE, {"initial.max_angle": 1.5}))
+    wide_absolute = load_scenario(ABSOLUTE, {"initial.max_angle": 1.5})
+    messages = region_warnings(wide_absolute, realize(wide_absolute, warn=False))
+    assert len(messages) == 2 and re.search(r"\(x_i, omega-bar_i\)\| = .* >= pi", messages[1])
     # a larger gain satisfies the bound again (q / (r/2 - r1) = 9.3 for max_angle 0.5)
     wide = load_scenario(RELATIVE, {"initial.max_angle": 0.5, "dynamic.law.rotation_gain": 10.0})
     assert region_warnings(wide, realize(wide, warn=False)) == []
