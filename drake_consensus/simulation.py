@@ -29,27 +29,27 @@ HORIZON_SLACK = 1e-9
 def describe_dynamic_law(law) -> str:
     """A short label of a ``DynamicLawSpec``: ``"laws (19)+(20), sin, k = 3"``.
 
-    (18) has no gain; the gains ``k_i`` of (19) and (20) are shown (once when equal).
+    (18) has no gain; the gains ``k_i`` of (19) and (20) are shown once when every law has the
+    same one, else per law (``"laws (18)+(20), k = 3 in (20)"``).
     """
     parts, gains = [], []
     if law.rotation == "absolute":
         parts.append("(18)")
     elif law.rotation == "relative":
         parts.append("(19)")
-        gains.append(("k_tau", law.rotation_gain))
+        gains.append(("(19)", law.rotation_gain))
     if law.translation == "force":
         parts.append("(20)")
-        gains.append(("k_f", law.translation_gain))
+        gains.append(("(20)", law.translation_gain))
     if not parts:
         return "no torque or force"
     text = ("laws " if len(parts) > 1 else "law ") + "+".join(parts)
     if law.rotation == "relative":
         text += f", {law.representation}"
-    values = {k for _, k in gains}
-    if len(values) == 1:
+    if gains and len(gains) == len(parts) and len({k for _, k in gains}) == 1:
         text += f", k = {gains[0][1]:g}"
     elif gains:
-        text += ", " + ", ".join(f"{name} = {k:g}" for name, k in gains)
+        text += ", " + ", ".join(f"k = {k:g} in {equation}" for equation, k in gains)
     return text
 
 

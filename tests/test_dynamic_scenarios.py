@@ -249,13 +249,15 @@ def test_cli_run_prints_the_thm4_warning(tmp_path, capsys):
 
 
 def test_describe_dynamic_law():
-    assert describe_dynamic_law(DynamicLawSpec("absolute", "force")) == "laws (18)+(20), k = 3"
+    assert (
+        describe_dynamic_law(DynamicLawSpec("absolute", "force")) == "laws (18)+(20), k = 3 in (20)"
+    )
     assert (
         describe_dynamic_law(DynamicLawSpec("relative", "none", "axis_angle", 2.0))
         == "law (19), axis_angle, k = 2"
     )
     spec = DynamicLawSpec("relative", "force", "sin", 2.0, 5.0)
-    assert describe_dynamic_law(spec) == "laws (19)+(20), sin, k_tau = 2, k_f = 5"
+    assert describe_dynamic_law(spec) == "laws (19)+(20), sin, k = 2 in (19), k = 5 in (20)"
     assert describe_dynamic_law(DynamicLawSpec("none", "none")) == "no torque or force"
 
 
