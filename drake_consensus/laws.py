@@ -268,12 +268,12 @@ def _law_twists(
     else:
         agents = edges.agents()
         r, s = edges.positions  # positions of receivers / senders in `agents`
-        R_c = R[agents]
-        T_c = T[agents]
+        R_c = R.take(agents, axis=0)
+        T_c = T.take(agents, axis=0)
         if G_star is not None:
             G_star = np.asarray(G_star, dtype=float)
-            Rs = G_star[agents, :3, :3]
-            Ts = G_star[agents, :3, 3]
+            G_star = G_star.take(agents, axis=0)
+            Rs, Ts = G_star[:, :3, :3], G_star[:, :3, 3]
     if G_star is not None:
         # G~ = G G*^-1 = [[R R*^T, T - R R*^T T*], [0, 1]]
         R_c = R_c @ _transpose(Rs)
@@ -285,11 +285,12 @@ def _law_twists(
         phi = np.empty((R_c.shape[0], 6))
         phi[:, :3] = _vee_skew2(R_c)
         np.add(T_c, _tmatvec(R_c, T_c), out=phi[:, 3:])
-        values = phi[s] - phi[r]
+        values = phi.take(s, axis=0)
+        values -= phi.take(r, axis=0)
     elif kind == "first_relative":
         values = np.empty((m, 6))
-        R_i, R_j = R_c[r], R_c[s]
-        dT = T_c[s] - T_c[r]
+        R_i, R_j = R_c.take(r, axis=0), R_c.take(s, axis=0)
+        dT = T_c.take(s, axis=0) - T_c.take(r, axis=0)
         # G_ij - G_ij^-1 with G_ij^-1 := G_j^-1 G_i
         values[:, :3] = _vee_skew2(_transpose(R_i) @ R_j)
         values[:, 3:] = _tmatvec(R_i, dT) + _tmatvec(R_j, dT)
@@ -299,15 +300,17 @@ def _law_twists(
             R_c = _nearest_rotations(R_c)
         if rotation in ("absolute", "feedback_linearized"):
             y_c = _representation_vectors(rep, R_c)
-            values[:, :3] = y_c[s] - y_c[r]
+            values[:, :3] = y_c.take(s, axis=0) - y_c.take(r, axis=0)
         elif rotation == "relative":
-            values[:, :3] = _representation_vectors(rep, _transpose(R_c[r]) @ R_c[s])
+            R_ij = _transpose(R_c.take(r, axis=0)) @ R_c.take(s, axis=0)
+            values[:, :3] = _representation_vectors(rep, R_ij)
         elif rotation != "none":
             check_choice(rotation, ROTATION_LAWS, "LawSpec.rotation")
         if translation == "absolute":
-            values[:, 3:] = T_c[s] - T_c[r]
+            values[:, 3:] = T_c.take(s, axis=0) - T_c.take(r, axis=0)
         elif translation == "relative":
-            values[:, 3:] = _tmatvec(R_c[r], T_c[s] - T_c[r])
+            dT = T_c.take(s, axis=0) - T_c.take(r, axis=0)
+            values[:, 3:] = _tmatvec(R_c.take(r, axis=0), dT)
         elif translation != "none":
             check_choice(translation, TRANSLATION_LAWS, "LawSpec.translation")
     else:

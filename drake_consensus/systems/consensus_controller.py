@@ -195,5 +195,6 @@ class ConsensusController(LeafSystem):
             output.SetFromVector(np.zeros(6))
             return
         bus = self._poses_port.Eval(context).reshape(self._n, POSE_SIZE)
-        xi = laws.evaluate_law_packed(self._law, bus[hood.agents], hood.edges, hood.G_star)
+        rows = bus.take(hood.agents, axis=0)  # O(deg_i): only the agents the law reads
+        xi = laws.evaluate_law_packed(self._law, rows, hood.edges, hood.G_star)
         output.SetFromVector(xi[hood.receiver])

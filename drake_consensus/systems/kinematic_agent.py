@@ -43,21 +43,17 @@ STATE_SIZE = 7
 
 
 def _quaternion_tables():
-    """Index tables of the two bilinear maps of the kinematics (``w, x, y, z = 0, 1, 2, 3``).
+    """Gather tables of the two bilinear maps of the kinematics (``w, x, y, z = 0, 1, 2, 3``).
 
-    ``|q|^2 R(q / |q|)`` entry ``e`` (row-major) is ``(P[A] + P[B]) + S (P[C] + P[D])`` with
-    ``P = (q q^T).ravel()`` and ``ROT_INDEX[:, e] = (A, C, B, D)``, ``ROT_SIGN[e] = S`` (so
-    that ``P[A] + P[B]`` and ``P[C] + P[D]`` are the two gathered pairs); ``|q|^2`` is entry
-    0 of the first pair plus entry 0 of the second (``(ww + xx) + (yy + zz)``).
-    ``1/2 q (x) [0, omega]`` row ``k`` is ``sum_t DQ_SIGN[t, k] Q[DQ_INDEX[t, k]]`` with
-    ``Q = (q omega^T).ravel()`` (Hamilton product).
+    Rotation: ``|q|^2 R(q / |q|)`` entry ``e`` (row-major; ``e = 9`` is ``|q|^2`` itself) is
+    ``(t_0 + t_1) + (t_2 + t_3)`` with the products ``t_k = sign q_j q_l`` at column
+    ``10 k + e`` of ``q.take(ROT_J) * q.take(ROT_L) * ROT_SIGN``.
+    Hamilton product: ``1/2 q (x) [0, omega]`` row ``k`` is ``(t_0 + t_1) + t_2`` with
+    ``t_m = sign q_j omega_l / 2`` at column ``4 m + k`` of
+    ``q.take(DQ_J) * omega.take(DQ_L) * DQ_SIGN``.
     """
     w, x, y, z = range(4)
-
-    def qq(j, k):
-        return 4 * j + k
-
-    # (A, B, sign, C, D): R_e |q|^2 = (q_A + q_B) + sign (q_C + q_D) (products of pairs)
+    # e: ((j, l), (j, l), sign, (j, l), (j, l)): |q|^2 R_e = (q_j q_l + q_j q_l) + sign (... + ...)
     rot_terms = [
         ((w, w), (x, x), -1, (y, y), (z, z)),  # R00 = ww + xx - yy - zz
         ((x, y), (y, x), -1, (w, z), (z, w)),  # R01 = 2 (xy - wz)
@@ -68,30 +64,34 @@ def _quaternion_tables():
         ((x, z), (z, x), -1, (w, y), (y, w)),  # R20 = 2 (xz - wy)
         ((y, z), (z, y), +1, (w, x), (x, w)),  # R21 = 2 (yz + wx)
         ((w, w), (z, z), -1, (x, x), (y, y)),  # R22 = ww - xx - yy + zz
+        ((w, w), (x, x), +1, (y, y), (z, z)),  # |q|^2 = (ww + xx) + (yy + zz)
     ]
-    # rows A, C, B, D, so that g[:, :2] + g[:, 2:] = (P[A] + P[B], P[C] + P[D])
-    rot_index = np.array([[qq(*t[k]) for t in rot_terms] for k in (0, 3, 1, 4)])
-    rot_sign = np.array([t[2] for t in rot_terms], dtype=float)
-
-    def qo(j, k):
-        return 3 * j + k
-
+    slots = (0, 1, 3, 4)  # the four (j, l) pairs of a row of rot_terms
+    rot_j = np.array([[t[k][0] for t in rot_terms] for k in slots]).ravel()
+    rot_l = np.array([[t[k][1] for t in rot_terms] for k in slots]).ravel()
+    signs = [t[2] for t in rot_terms]
+    rot_sign = np.array([[1.0] * 10, [1.0] * 10, signs, signs]).ravel()
     # q (x) [0, o] = [-x o0 - y o1 - z o2, w o0 + y o2 - z o1, w o1 + z o0 - x o2,
-    #                 w o2 + x o1 - y o0]
-    dq_index = np.array(
-        [
-            [qo(x, 0), qo(w, 0), qo(w, 1), qo(w, 2)],
-            [qo(y, 1), qo(y, 2), qo(z, 0), qo(x, 1)],
-            [qo(z, 2), qo(z, 1), qo(x, 2), qo(y, 0)],
-        ]
-    )
-    dq_sign = 0.5 * np.array([[-1, 1, 1, 1], [-1, 1, 1, 1], [-1, -1, -1, -1]], dtype=float)
-    for table in (rot_index, rot_sign, dq_index, dq_sign):
+    #                 w o2 + x o1 - y o0]; per row k three terms (sign, j, l)
+    hamilton = [
+        [(-1, x, 0), (-1, y, 1), (-1, z, 2)],
+        [(1, w, 0), (1, y, 2), (-1, z, 1)],
+        [(1, w, 1), (1, z, 0), (-1, x, 2)],
+        [(1, w, 2), (1, x, 1), (-1, y, 0)],
+    ]
+    dq_j = np.array([[hamilton[k][m][1] for k in range(4)] for m in range(3)]).ravel()
+    dq_l = np.array([[hamilton[k][m][2] for k in range(4)] for m in range(3)]).ravel()
+    dq_sign = 0.5 * np.array([[hamilton[k][m][0] for k in range(4)] for m in range(3)]).ravel()
+    tables = (rot_j, rot_l, rot_sign, dq_j, dq_l, dq_sign)
+    for table in tables:
         table.flags.writeable = False
-    return rot_index, rot_sign, dq_index, dq_sign
+    return tables
 
 
-_ROT_INDEX, _ROT_SIGN, _DQ_INDEX, _DQ_SIGN = _quaternion_tables()
+_ROT_J, _ROT_L, _ROT_SIGN, _DQ_J, _DQ_L, _DQ_SIGN = _quaternion_tables()
+_V_OF_ENTRY = np.array([3, 4, 5] * 3)
+"""Twist column ``3 + l`` of ``v_l`` for the row-major entries ``R_kl`` (``dT/dt = R v``)."""
+_V_OF_ENTRY.flags.writeable = False
 
 
 def poses_from_kinematic_state(x: np.ndarray) -> np.ndarray:
@@ -103,12 +103,13 @@ def poses_from_kinematic_state(x: np.ndarray) -> np.ndarray:
     """
     q = x[:, :4]
     n = q.shape[0]
-    g = (q[:, :, None] * q[:, None, :]).reshape(n, 16)[:, _ROT_INDEX]  # (n, 4, 9)
-    pairs = g[:, :2] + g[:, 2:]  # (n, 2, 9): (P[A] + P[B]), (P[C] + P[D])
-    norm2 = pairs[:, 0, 0] + pairs[:, 1, 0]  # (ww + xx) + (yy + zz)
-    pairs[:, 1] *= _ROT_SIGN
-    out = np.empty((n, 12))
-    np.divide(pairs[:, 0] + pairs[:, 1], norm2[:, None], out=out[:, :9])
+    t = q.take(_ROT_J, axis=1)
+    t *= q.take(_ROT_L, axis=1)
+    t *= _ROT_SIGN
+    s = t[:, 0:10] + t[:, 10:20]
+    s += t[:, 20:30] + t[:, 30:40]
+    out = np.empty((n, POSE_SIZE))
+    np.divide(s[:, :9], s[:, 9:], out=out[:, :9])
     out[:, 9:] = x[:, 4:]
     return out
 
@@ -134,19 +135,20 @@ def kinematic_state_derivative(
     if poses is None:
         poses = poses_from_kinematic_state(x)
     out = np.empty((n, STATE_SIZE))
-    g = (q[:, :, None] * xi[:, None, :3]).reshape(n, 12)[:, _DQ_INDEX]  # (n, 3, 4)
-    g *= _DQ_SIGN
+    t = q.take(_DQ_J, axis=1)
+    t *= xi.take(_DQ_L, axis=1)
+    t *= _DQ_SIGN
     q_dot = out[:, :4]
-    np.add(g[:, 0], g[:, 1], out=q_dot)
-    q_dot += g[:, 2]
+    np.add(t[:, 0:4], t[:, 4:8], out=q_dot)
+    q_dot += t[:, 8:12]
     if norm_stabilization != 0.0:
         qq = q * q
-        q_dot += (norm_stabilization * (1.0 - ((qq[:, 0] + qq[:, 1]) + (qq[:, 2] + qq[:, 3]))))[
-            :, None
-        ] * q
-    Rv = poses[:, :9].reshape(n, 3, 3) * xi[:, None, 3:]  # R_kl v_l
-    np.add(Rv[:, :, 0], Rv[:, :, 1], out=out[:, 4:])
-    out[:, 4:] += Rv[:, :, 2]
+        norm2 = (qq[:, 0] + qq[:, 1]) + (qq[:, 2] + qq[:, 3])
+        q_dot += (norm_stabilization * (1.0 - norm2))[:, None] * q
+    Rv = poses[:, :9] * xi.take(_V_OF_ENTRY, axis=1)  # R_kl v_l, row-major in (k, l)
+    T_dot = out[:, 4:]
+    np.add(Rv[:, 0::3], Rv[:, 1::3], out=T_dot)
+    T_dot += Rv[:, 2::3]
     return out
 
 
