@@ -7,18 +7,55 @@ worker processes, no store) with 1 and with 2 workers; reported are runs per sec
 speed-up of 2 workers over 1 and the success counts (which must not depend on the number of
 workers).
 
+Also reported: the mean wall time of a run *inside* its worker (``RunRecord.wall_time``: build,
+simulate, judge) against the campaign's wall time per run, i.e. how much of the campaign is
+simulation and how much is process start-up, pickling and dispatch; and the time to start a
+fresh interpreter and import the package and pydrake (what each spawned worker pays once).
+
+BLAS threads: the script sets ``OMP_NUM_THREADS = OPENBLAS_NUM_THREADS = MKL_NUM_THREADS = 1``
+(unless already set) before numpy is imported; the spawned workers inherit the environment,
+so two workers on two cores do not also compete with BLAS thread pools (``--blas-threads``
+changes it).
+
 Usage: ``python benchmarks/bench_montecarlo.py [--runs 1000] [--horizon 20] [--form swarm]``
 """
 
 from __future__ import annotations
 
-import argparse
-import time
+import os
+import sys
 
-from _common import machine_info, run_built, table
+_BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+if "--blas-threads" in sys.argv:  # before numpy is imported (here and in spawned workers)
+    _threads = sys.argv[sys.argv.index("--blas-threads") + 1]
+    for _name in _BLAS_THREAD_VARIABLES:
+        os.environ[_name] = _threads
+else:
+    for _name in _BLAS_THREAD_VARIABLES:
+        os.environ.setdefault(_name, "1")
 
-from drake_consensus.montecarlo import run_campaign
-from drake_consensus.scenario import Scenario
+import argparse  # noqa: E402
+import subprocess  # noqa: E402
+import time  # noqa: E402
+
+from _common import machine_info, run_built, table  # noqa: E402
+
+from drake_consensus.montecarlo import run_campaign  # noqa: E402
+from drake_consensus.scenario import Scenario  # noqa: E402
+
+
+def import_time() -> float:
+    """Wall seconds for a fresh interpreter to import what a worker imports (min of 3)."""
+    code = (
+        "import drake_consensus.montecarlo, drake_consensus.builders, "
+        "drake_consensus.simulation, pydrake.systems.analysis"
+    )
+    times = []
+    for _ in range(3):
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-c", code], check=True)
+        times.append(time.perf_counter() - start)
+    return min(times)
 
 
 def scenario_montecarlo(kind: str, horizon: float, form: str) -> Scenario:
@@ -36,8 +73,16 @@ def main(argv=None):
     parser.add_argument("--horizon", type=float, default=20.0)
     parser.add_argument("--form", default="swarm", choices=["swarm", "per_agent"])
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    parser.add_argument(
+        "--blas-threads", default=None, help="BLAS/OpenMP threads per process (default 1)"
+    )
     args = parser.parse_args(argv)
     print(machine_info())
+    print(
+        "BLAS threads: "
+        + ", ".join(f"{name}={os.environ.get(name)}" for name in _BLAS_THREAD_VARIABLES)
+    )
+    print(f"fresh interpreter + imports (paid once per spawned worker): {import_time():.2f} s")
     rows = []
     for kind, label in (("first_absolute", "(9)"), ("first_relative", "(10)")):
         scenario = scenario_montecarlo(kind, args.horizon, args.form)
@@ -55,6 +100,7 @@ def main(argv=None):
             wall = time.perf_counter() - start
             rate = args.runs / wall
             base = rate if base is None else base
+            in_worker = sum(record.wall_time for record in summary.records) / summary.num_runs
             rows.append(
                 [
                     label,
@@ -62,6 +108,8 @@ def main(argv=None):
                     f"{wall:.1f}",
                     f"{rate:.2f}",
                     f"{rate / base:.2f}",
+                    f"{1e3 * in_worker:.0f}",
+                    f"{1e3 * wall * workers / args.runs:.0f}",
                     f"{summary.num_successes}/{summary.num_runs}",
                 ]
             )
@@ -69,7 +117,21 @@ def main(argv=None):
         f"\nBenchmark 3: paper's Monte Carlo, {args.runs} runs per law, horizon "
         f"{args.horizon:g} s, form {args.form}, Haar initial rotations\n"
     )
-    print(table(["law", "workers", "wall [s]", "runs/s", "speed-up", "successes"], rows))
+    print(
+        table(
+            [
+                "law",
+                "workers",
+                "wall [s]",
+                "runs/s",
+                "speed-up",
+                "ms per run in worker",
+                "wall x workers / runs [ms]",
+                "successes",
+            ],
+            rows,
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -4,12 +4,12 @@ An edge ``e`` is the pair ``(receivers[e], senders[e]) = (i, j)`` with weight ``
 agent i uses information from agent j (docs/conventions.md). Edges are sorted by receiver
 (CSR order), so per-receiver sums are ``np.add.reduceat`` over contiguous slices.
 
-An EdgeList is immutable (its arrays are read-only views): everything derived from it that the
-laws need on every evaluation (the agent set, the receivers' and senders' positions in it, the
-reduction slices, the first edge of each receiver) is computed once, on first use, and kept on
-the instance. Controllers cache their EdgeList in a Drake cache entry that is re-derived only
-when the adjacency input changes, so this work happens once per graph switch, not once per
-derivative evaluation.
+An EdgeList is immutable (it holds read-only copies of its arrays): everything derived from it
+that the laws need on every evaluation (the agent set, the receivers' and senders' positions in
+it, the reduction slices, the first edge of each receiver) is computed once, on first use, and
+kept on the instance. Controllers cache their EdgeList in a Drake cache entry that is
+re-derived only when the adjacency input changes, so this work happens once per graph switch,
+not once per derivative evaluation.
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ class EdgeList:
         weights: ``(m,)`` float, ``a_ij > 0``.
         row_starts: ``(n + 1,)`` int, edges of receiver i are ``row_starts[i]:row_starts[i+1]``.
 
-    The arrays are stored as read-only views (the derived data below are memoized).
+    The arrays are stored as read-only copies (the derived data below are memoized).
     """
 
     num_agents: int
@@ -65,7 +65,7 @@ class EdgeList:
             ("weights", float),
             ("row_starts", int),
         ):
-            array = np.asarray(getattr(self, name), dtype=dtype).view()
+            array = np.array(getattr(self, name), dtype=dtype)  # a copy: the caller's stays free
             array.flags.writeable = False
             object.__setattr__(self, name, array)
 

@@ -131,3 +131,50 @@ def test_errors(rng):
         edges.sum_by_receiver(np.zeros(edges.num_edges + 1))
     with pytest.raises(ValueError, match="values must have one entry per edge"):
         edges.weighted_sum(np.float64(1.0))
+
+
+@pytest.mark.parametrize("receivers", [None, [3], [0, 5, 6], []])
+def test_memoized_structure(receivers, rng):
+    """The derived data the laws use on every evaluation, computed once per EdgeList."""
+    n = 8
+    A = _random_adjacency(rng, n, empty_rows=[2])
+    edges = EdgeList.from_adjacency(A, receivers)
+    agents = edges.agents()
+    assert agents is edges.agents()  # memoized
+    np.testing.assert_array_equal(agents, np.union1d(edges.receivers, edges.senders))
+    assert edges.covers_all_agents == (agents.size == n)
+    r, s = edges.positions
+    np.testing.assert_array_equal(agents[r], edges.receivers)
+    np.testing.assert_array_equal(agents[s], edges.senders)
+    first_receivers, first = edges.first_edges
+    np.testing.assert_array_equal(first_receivers, np.unique(edges.receivers))
+    np.testing.assert_array_equal(edges.receivers[first], first_receivers)
+    assert np.all(first == np.searchsorted(edges.receivers, first_receivers))
+    # sum_by_receiver (which uses the memoized slices) against a loop, rows without edges zero
+    values = rng.standard_normal((edges.num_edges, 2))
+    loop = np.zeros((n, 2))
+    np.add.at(loop, edges.receivers, values)
+    np.testing.assert_allclose(edges.sum_by_receiver(values), loop, rtol=0, atol=1e-14)
+
+
+def test_full_graph_with_self_loops_covers_all_agents(rng):
+    edges = EdgeList.from_adjacency(_random_adjacency(rng, 6))
+    assert edges.covers_all_agents
+    np.testing.assert_array_equal(edges.agents(), np.arange(6))
+    assert not EdgeList.from_adjacency(np.zeros((3, 3))).covers_all_agents
+
+
+def test_arrays_are_read_only(rng):
+    """The memoized data stay valid: the edge arrays cannot be changed in place."""
+    A = _random_adjacency(rng, 5)
+    edges = EdgeList.from_adjacency(A)
+    for name in ("receivers", "senders", "weights", "row_starts"):
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(edges, name)[0] = 0
+    with pytest.raises(ValueError, match="read-only"):
+        edges.agents()[0] = 1
+    # A hand-built EdgeList does not freeze the caller's arrays.
+    weights = np.array([1.0, 2.0])
+    hand = EdgeList(2, np.array([0, 1]), np.array([1, 0]), weights, np.array([0, 1, 2]))
+    weights[0] = 3.0  # the caller's array stays writeable, the EdgeList holds its own copy
+    assert hand.weights[0] == 1.0 and not hand.weights.flags.writeable

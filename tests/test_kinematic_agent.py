@@ -10,6 +10,10 @@ from scipy.spatial.transform import Rotation
 
 from drake_consensus import layout, lie
 from drake_consensus.systems import KinematicAgent, SampledKinematicAgent
+from drake_consensus.systems.kinematic_agent import (
+    kinematic_state_derivative,
+    poses_from_kinematic_state,
+)
 
 
 def random_pose(rng):
@@ -212,3 +216,68 @@ def test_sampled_bad_arguments():
         SampledKinematicAgent(period=0.1, offset=-1.0)
     with pytest.raises(ValueError, match="initial_pose"):
         SampledKinematicAgent(period=0.1, initial_pose=np.zeros((4, 4)))
+
+
+# --- the shared batched kinematics ------------------------------------------------------------
+
+
+def test_batched_kinematics_rows_do_not_depend_on_the_batch_bit_for_bit():
+    """Row i of a batch of n is the single-agent result to the last bit (so the per-agent and
+    the swarm forms integrate the same ODE exactly), for quaternions off the unit sphere too."""
+    rng = np.random.default_rng(7)
+    for n in (2, 5, 17, 64):
+        x = rng.standard_normal((n, 7))
+        xi = rng.standard_normal((n, 6))
+        poses = poses_from_kinematic_state(x)
+        dx = kinematic_state_derivative(x, xi, 0.8, poses)
+        for i in range(n):
+            one = poses_from_kinematic_state(x[i : i + 1])
+            np.testing.assert_array_equal(one[0], poses[i])
+            np.testing.assert_array_equal(
+                kinematic_state_derivative(x[i : i + 1], xi[i : i + 1], 0.8, one)[0], dx[i]
+            )
+        # Without the cached poses, the same numbers.
+        np.testing.assert_array_equal(kinematic_state_derivative(x, xi, 0.8), dx)
+
+
+def test_batched_kinematics_against_lie_and_scipy():
+    rng = np.random.default_rng(8)
+    n = 50
+    x = rng.standard_normal((n, 7))  # |q| != 1: R(q / |q|)
+    xi = rng.standard_normal((n, 6))
+    poses = poses_from_kinematic_state(x)
+    R = lie.quaternion_to_rotation(x[:, :4])
+    np.testing.assert_allclose(poses[:, :9].reshape(n, 3, 3), R, rtol=0, atol=2e-15)
+    scipy_R = Rotation.from_quat(np.roll(x[:, :4], -1, axis=1)).as_matrix()
+    np.testing.assert_allclose(poses[:, :9].reshape(n, 3, 3), scipy_R, rtol=0, atol=2e-15)
+    np.testing.assert_array_equal(poses[:, 9:], x[:, 4:])
+    dx = kinematic_state_derivative(x, xi, 0.5)
+    q = x[:, :4]
+    omega = np.concatenate([np.zeros((n, 1)), xi[:, :3]], axis=1)
+    expected_q_dot = (
+        0.5 * lie.quaternion_multiply(q, omega)
+        + 0.5 * (1.0 - (q * q).sum(axis=1, keepdims=True)) * q
+    )
+    np.testing.assert_allclose(dx[:, :4], expected_q_dot, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(dx[:, 4:], (R @ xi[:, 3:, None])[..., 0], rtol=0, atol=1e-14)
+    # norm_stabilization = 0 drops exactly the radial term
+    dx0 = kinematic_state_derivative(x, xi, 0.0)
+    np.testing.assert_allclose(dx0[:, :4], 0.5 * lie.quaternion_multiply(q, omega), atol=1e-14)
+
+
+def test_agent_uses_the_shared_kinematics():
+    """The block's derivative and pose are the shared functions' (bit for bit)."""
+    rng = np.random.default_rng(9)
+    dut = KinematicAgent(norm_stabilization=0.7)
+    context = dut.CreateDefaultContext()
+    x = rng.standard_normal(7)
+    xi = rng.standard_normal(6)
+    context.SetContinuousState(x)
+    dut.get_twist_input_port().FixValue(context, xi)
+    pose = poses_from_kinematic_state(x[None])
+    np.testing.assert_array_equal(dut.get_pose_output_port().Eval(context), pose[0])
+    np.testing.assert_array_equal(
+        dut.EvalTimeDerivatives(context).CopyToVector(),
+        kinematic_state_derivative(x[None], xi[None], 0.7)[0],
+    )
+    np.testing.assert_array_equal(dut.GetPose(context), layout.unpack_poses(pose[0], 1)[0])

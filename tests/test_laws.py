@@ -716,3 +716,39 @@ def test_formation_maps_reject_bad_input():
         laws.formation_twist_from_twist(np.zeros((2, 6)), G)
     with pytest.raises(ValueError, match="finite"):
         laws.formation_twist_from_twist(np.full((3, 6), np.inf), G)
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=[s.describe() for s in SPECS])
+def test_evaluate_law_packed_is_evaluate_law_on_the_pose_bus(spec):
+    """The leaf systems' fast path reads the packed bus in place: the same twists."""
+    from drake_consensus.layout import pack_poses
+
+    rng = np.random.default_rng(7)
+    n = 6
+    spec = _with_gains(spec)
+    G = random_poses(n, rng)
+    G_star = random_poses(n, rng, max_angle=0.2)
+    A = random_adjacency(n, rng, 0.4)
+    bus = pack_poses(G)
+    for edges in (EdgeList.from_adjacency(A), EdgeList.from_adjacency(A, receivers=[1, 4])):
+        for G_s in (None, G_star):
+            expected = evaluate_law(spec, G, edges, G_s)
+            np.testing.assert_allclose(
+                laws.evaluate_law_packed(spec, bus, edges, G_s), expected, rtol=0, atol=1e-15
+            )
+            np.testing.assert_allclose(
+                laws.evaluate_law_packed(spec, bus.reshape(n, 12), edges, G_s),
+                expected,
+                rtol=0,
+                atol=1e-15,
+            )
+
+
+def test_skew_part_is_twice_vee_bit_for_bit():
+    rng = np.random.default_rng(8)
+    M = rng.standard_normal((20, 3, 3))
+    np.testing.assert_array_equal(laws._vee_skew2(M), 2.0 * lie.vee(M))
+    # also on the strided (n, 3, 3) views of a pose bus
+    rows = rng.standard_normal((20, 12))
+    R = rows[:, :9].reshape(20, 3, 3)
+    np.testing.assert_array_equal(laws._vee_skew2(R), 2.0 * lie.vee(R))

@@ -66,10 +66,11 @@ def test_plant_derivative_equals_stacked_per_agent_derivatives():
         agent.get_input_port(0).FixValue(agent_context, xi[i])
         expected_dx.append(agent.EvalTimeDerivatives(agent_context).CopyToVector())
         expected_pose.append(agent.get_output_port(0).Eval(agent_context))
+    # One shared kinematics function whose rows do not depend on the batch: bit for bit.
     dx = dut.EvalTimeDerivatives(context).CopyToVector()
-    np.testing.assert_allclose(dx, np.concatenate(expected_dx), rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(dx, np.concatenate(expected_dx))
     poses = dut.get_output_port(0).Eval(context)
-    np.testing.assert_allclose(poses, np.concatenate(expected_pose), rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(poses, np.concatenate(expected_pose))
     assert not dut.HasDirectFeedthrough(0, 0)
 
 
@@ -118,7 +119,8 @@ def test_controller_equals_evaluate_law_and_stacked_per_agent_controllers(name, 
         controller.GetInputPort("poses").FixValue(c, pack_poses(G))
         controller.GetInputPort("adjacency").FixValue(c, pack_adjacency(A))
         per_agent.append(controller.GetOutputPort("twist").Eval(c))
-    np.testing.assert_allclose(twists, np.reshape(per_agent, (n, 6)), rtol=0, atol=1e-12)
+    # The same kernel on the same per-edge data, in the same order: bit for bit.
+    np.testing.assert_array_equal(twists, np.reshape(per_agent, (n, 6)))
 
 
 def _build(form, G0, schedule, law, formation=None, log_period=0.05):
@@ -178,7 +180,7 @@ def test_per_agent_and_swarm_diagrams_agree_under_switching(name):
     # The same ODE on the same state vector: the integrator takes the same steps.
     assert runs["per_agent"][2].get_num_steps_taken() == runs["swarm"][2].get_num_steps_taken()
     np.testing.assert_array_equal(t_a, t_s)
-    assert np.abs(X_a - X_s).max() <= 1e-9
+    np.testing.assert_array_equal(X_a, X_s)  # the same ODE, bit for bit
     assert np.abs(X_s[:, -1] - X_s[:, 0]).max() > 1e-2  # the agents did move
 
 
@@ -298,7 +300,7 @@ def _scenario_logs(scenario, build):
 
 @pytest.mark.parametrize("measurement", list(MEASUREMENTS))
 def test_scenario_forms_agree(measurement):
-    """Same scenario, same numbers: every logged signal of the two forms agrees to 1e-9."""
+    """Same scenario, same numbers: every logged signal of the two forms agrees bit for bit."""
     from drake_consensus import builders
     from drake_consensus.scenario import Scenario
     from drake_consensus.systems.swarm import build_swarm_diagram
@@ -314,7 +316,7 @@ def test_scenario_forms_agree(measurement):
     assert per_agent.keys() == swarm.keys()
     for key in per_agent:
         assert per_agent[key].shape == swarm[key].shape, key
-        assert np.abs(per_agent[key] - swarm[key]).max() <= 1e-9, key
+        np.testing.assert_array_equal(per_agent[key], swarm[key], err_msg=key)
 
 
 DIAGRAMS = sorted((Path(__file__).resolve().parents[1] / "diagrams").glob("*.yaml"))
@@ -337,4 +339,4 @@ def test_every_experiment_in_diagrams_agrees_across_forms(path):
     assert per_agent.keys() == swarm.keys()
     for key in per_agent:
         assert per_agent[key].shape == swarm[key].shape, key
-        assert np.abs(per_agent[key] - swarm[key]).max() <= 1e-9, key
+        np.testing.assert_array_equal(per_agent[key], swarm[key], err_msg=key)
