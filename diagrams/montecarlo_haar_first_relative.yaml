@@ -4,7 +4,7 @@
 # runs reached consensus. The campaign (drake_consensus.experiments / drake-consensus montecarlo)
 # replaces the seed of run k by montecarlo.derive_seed(seed, k). No formation: the G~_i of the
 # paper obey the consensus law exactly, so drawing them directly (G* = I) gives the same counts.
-# Horizon: experiments.MONTE_CARLO_HORIZON (50 s; the count is also read at 25 s to show its
+# Horizon: experiments.MONTE_CARLO_HORIZON (100 s; the count is also read at 50 s to show its
 # sensitivity; by then it changes by < 0.5 % per doubling); form swarm (vectorized, same numbers
 # as per_agent).
 name: montecarlo_haar_first_relative
@@ -13,8 +13,8 @@ num_agents: 5
 seed: 0
 level: kinematic
 form: swarm
-horizon: 50.0
-log_period: 0.25
+horizon: 100.0
+log_period: 0.5
 initial:
   rotations: haar
   translations: unit_cube
@@ -31,4 +31,4 @@ measurement:
 integrator:
   scheme: runge_kutta3
   accuracy: 1.0e-06
-  max_step: 0.1
+  max_step: 0.5

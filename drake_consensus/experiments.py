@@ -27,10 +27,18 @@ Experiments (``EXPERIMENTS``, in this order):
 Success criterion of the campaigns (the paper does not state one): consensus of the ``G~_i``
 at the horizon, max geodesic disagreement ``max_ij d(R~_i, R~_j) < 1e-3`` rad and translation
 disagreement ``max_ij |T~_i - T~_j| < 1e-3`` m (:class:`montecarlo.SuccessCriterion`), at the
-horizon :data:`MONTE_CARLO_HORIZON`; the count is also read from the stored traces at
-:data:`MONTE_CARLO_EARLY_HORIZON` to show how it depends on the horizon (runs that start near a
-non-consensus equilibrium of the ``(R - R^T)^vee`` terms converge slowly or stall). With noisy
-measurements the disagreement settles at a noise floor: there the tolerances are
+horizon :data:`MONTE_CARLO_HORIZON` = 100 s; the count is also read from the stored traces at
+:data:`MONTE_CARLO_EARLY_HORIZON` = 50 s and at :data:`SENSITIVITY_HORIZONS` (in
+``results.json``) to show how it depends on the horizon. Why 100 s: runs that start near a
+non-consensus equilibrium of the ``(R - R^T)^vee`` terms converge slowly or stall. For the
+first 1000 Haar runs of law (9) an independent integrator (scipy DOP853, rtol 1e-9, on
+``laws.evaluate_law``) counted 737, 873, 901, 911, 918, 922, 923, 925 successes at 5, 10, 15,
+20, 30, 50, 100, 200 s (Drake gives the same counts): the stalled runs stay stalled and the
+count creeps up by < 0.3 % after 50 s. From B_{pi/2}(I), law (9) has a few runs (5 in 1000)
+that start with pairs ~2.6 rad apart and converge slowly (disagreement ~5e-3 at 50 s, ~4e-4 at
+100 s, 1e-6 at 200 s): 100 s counts them. Law (10) gives 1000/1000 from 15 s on for both
+initial distributions. With noisy measurements the disagreement settles at a noise floor
+(about 1.5-2 times the noise magnitude): there the tolerances are
 :data:`NOISY_TOLERANCE_FACTOR` times the noise magnitude.
 """
 
@@ -73,13 +81,13 @@ __all__ = [
     "run_sampled_noisy_switching",
 ]
 
-MONTE_CARLO_HORIZON = 50.0
+MONTE_CARLO_HORIZON = 100.0
 """Horizon [s] of the Monte Carlo campaigns of Sec. 5.1 (see the module docstring)."""
 
-MONTE_CARLO_EARLY_HORIZON = 25.0
+MONTE_CARLO_EARLY_HORIZON = 50.0
 """Second horizon [s] at which the campaigns' counts are read from the traces (sensitivity)."""
 
-SENSITIVITY_HORIZONS = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0, 50.0)
+SENSITIVITY_HORIZONS = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 40.0, 50.0, 75.0, 100.0)
 """Horizons [s] at which the campaigns' counts are re-read from the traces (``results.json``)."""
 
 NOISY_TOLERANCE_FACTOR = 5.0
@@ -435,16 +443,18 @@ def _evolution_figure(title, curves, path: Path, tolerance: float) -> Path:
     """Fraction of runs below ``tolerance`` vs time, and percentiles of the disagreement."""
     figure, axes = _figure(1, 2, 12, 4.2)
     left, right = axes[0]
-    for label, (times, rotation, translation) in curves.items():
+    for k, (label, (times, rotation, translation)) in enumerate(curves.items()):
         if rotation.size == 0:
             continue
+        color = f"C{k}"
         converged = (rotation < tolerance) & (translation < tolerance)
-        left.plot(times, converged.mean(axis=0), label=label)
+        left.plot(times, converged.mean(axis=0), color=color, label=label)
         for q, style in ((50, "-"), (90, "--"), (99, ":")):
             right.semilogy(
                 times,
                 np.maximum(np.percentile(rotation, q, axis=0), 1e-16),
                 style,
+                color=color,
                 label=f"{label}, {q} % quantile",
             )
     left.set_xlabel("t (s)")

@@ -167,7 +167,6 @@ def test_montecarlo_tiny_campaign_table_and_resume(tmp_path):
     assert [row["ours"] for row in again.rows] == [row["ours"] for row in report.rows]
 
 
-@pytest.mark.slow
 def test_sampled_noisy_switching_with_two_workers(tmp_path):
     report = experiments.run_sampled_noisy_switching(tmp_path, runs=2, workers=2)
     folder = tmp_path / "sampled_noisy_switching"
@@ -180,7 +179,6 @@ def test_sampled_noisy_switching_with_two_workers(tmp_path):
     ] == pytest.approx(tolerance)
 
 
-@pytest.mark.slow
 def test_dynamic_level_converges(tmp_path):
     report = experiments.run_dynamic(tmp_path, quick=True)
     assert _is_png(tmp_path / "dynamic" / "dynamic.png")

@@ -76,7 +76,6 @@ def test_kernel_spec_uses_this_interpreter(kernel_env):
 
 
 @pytest.mark.notebook
-@pytest.mark.slow
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[path.stem for path in NOTEBOOKS])
 def test_notebook_executes(path, kernel_env, tmp_path):
     book = nbformat.read(path, as_version=4)
