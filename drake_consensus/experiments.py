@@ -879,43 +879,24 @@ def run_exponential_rate(output_dir, *, quick=False, workers=1, diagrams_dir=Non
 # --------------------------------------------------------------------------------------------
 # Dynamic level (Sec. 7, Fig. 5)
 
-_DYNAMIC_SCENARIO = """
-name: dynamic
-description: "Sec. 7: torque law (18) or (19) with force law (20), k_i = 3, sin"
-num_agents: 5
-seed: 7
-level: dynamic
-horizon: 15.0
-log_period: 0.05
-initial: {rotations: ball, max_angle: 1.5707963267948966, translations: unit_cube}
-graph: {kind: random, density: 0.5}
-dynamic:
-  law: {rotation: absolute, translation: force, representation: sin,
-        rotation_gain: 3.0, translation_gain: 3.0}
-"""
-
 
 def run_dynamic(output_dir, *, quick=False, workers=1, diagrams_dir=None):
     """Sec. 7 (Fig. 5): five rigid bodies, a random QSC graph, (18)+(20) and (19)+(20).
 
-    ``k_i = 3`` in (19) and (20), ``y_ij = (R_ij - R_ij^T)^vee``; left panels ``|x_i - x_1|``
-    (``x_i = Log(R_i)^vee``, rad), right ``|T_i - T_1|`` (m). Uses ``diagrams/fig5_*.yaml``
-    when those exist, else the scenario text in this module.
+    Scenarios ``diagrams/dynamic_torque_absolute_force.yaml`` and
+    ``dynamic_torque_relative_force.yaml`` (same graph and initial conditions): ``k_i = 3`` in
+    (19) and (20), ``y_ij = (R_ij - R_ij^T)^vee``. Left panels ``|x_i - x_1|``
+    (``x_i = Log(R_i)^vee``, rad), right ``|T_i - T_1|`` (m). Quick mode: 8 s instead of 20 s.
     """
     del workers
     from .lie import so3_log
-    from .scenario import load_scenario
 
     folder = Path(output_dir) / "dynamic"
     report = ExperimentReport("dynamic", "Sec. 7: torque laws (18), (19) with force law (20)")
     figure, axes = _figure(2, 2, 12, 7)
-    horizon = {"horizon": 8.0} if quick else {}
+    overrides = {"horizon": 8.0} if quick else None
     for row, (rotation, label) in enumerate((("absolute", "(18)+(20)"), ("relative", "(19)+(20)"))):
-        overrides = {"dynamic.law.rotation": rotation, "name": f"dynamic_{rotation}", **horizon}
-        try:
-            scenario = _load(f"fig5_dynamic_{rotation}", horizon, diagrams_dir)
-        except ValueError:
-            scenario = load_scenario(_DYNAMIC_SCENARIO, overrides)
+        scenario = _load(f"dynamic_torque_{rotation}_force", overrides, diagrams_dir)
         result = _simulate(scenario)
         report.files.append(result.save(folder / f"{scenario.name}.npz"))
         R = result.formation_coordinates()[..., :3, :3]
