@@ -38,6 +38,18 @@ def _check_indices(indices, n: int) -> np.ndarray:
     return array
 
 
+_INT = np.dtype(int)
+_FLOAT = np.dtype(float)
+
+
+def _is_frozen(array, dtype: np.dtype) -> bool:
+    """A read-only ndarray of ``dtype`` that owns its data (nobody can change it in place)."""
+    if not isinstance(array, np.ndarray) or array.dtype != dtype:
+        return False
+    flags = array.flags
+    return flags.owndata and not flags.writeable
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class EdgeList:
     """The edges of an adjacency matrix, sorted by receiver.
@@ -48,8 +60,11 @@ class EdgeList:
         senders: ``(m,)`` int, the j of each edge.
         weights: ``(m,)`` float, ``a_ij > 0``.
         row_starts: ``(n + 1,)`` int, edges of receiver i are ``row_starts[i]:row_starts[i+1]``.
+        covers_all_agents: True if every agent ``0..n-1`` appears in some edge
+            (``agents() == arange(n)``); derived on construction.
 
-    The arrays are stored as read-only copies (the derived data below are memoized).
+    The arrays are stored as read-only copies; the derived data (:meth:`agents`,
+    :attr:`positions`, :attr:`first_edges`, the reduction slices) are computed once.
     """
 
     num_agents: int
@@ -60,14 +75,29 @@ class EdgeList:
 
     def __post_init__(self):
         for name, dtype in (
-            ("receivers", int),
-            ("senders", int),
-            ("weights", float),
-            ("row_starts", int),
+            ("receivers", _INT),
+            ("senders", _INT),
+            ("weights", _FLOAT),
+            ("row_starts", _INT),
         ):
-            array = np.array(getattr(self, name), dtype=dtype)  # a copy: the caller's stays free
-            array.flags.writeable = False
-            object.__setattr__(self, name, array)
+            array = getattr(self, name)
+            if not _is_frozen(array, dtype):
+                array = np.array(array, dtype=dtype)  # a copy: the caller's array stays free
+                array.flags.writeable = False
+                object.__setattr__(self, name, array)
+        # Derived data every law evaluation needs, computed once here (O(n + m), no sort).
+        present = np.zeros(self.num_agents, dtype=bool)
+        present[self.receivers] = True
+        present[self.senders] = True
+        agents = np.flatnonzero(present)
+        agents.flags.writeable = False
+        object.__setattr__(self, "_agents", agents)
+        object.__setattr__(self, "covers_all_agents", bool(agents.size == self.num_agents))
+        row_starts = self.row_starts
+        nonempty = row_starts[1:] > row_starts[:-1]
+        every_row = bool(self.receivers.size > 0 and nonempty.all())
+        starts = row_starts[:-1] if every_row else row_starts[:-1][nonempty]
+        object.__setattr__(self, "_reduction", (nonempty, starts, every_row))
 
     @classmethod
     def from_adjacency(cls, A, receivers=None, *, check: bool = True) -> EdgeList:
@@ -94,8 +124,11 @@ class EdgeList:
             selected = np.zeros(n, dtype=bool)
             selected[_check_indices(receivers, n)] = True
             rows, cols = np.nonzero((A > 0) & selected[:, None])
+        rows, cols = rows.copy(), cols.copy()  # own their data (nonzero returns views)
         weights = A[rows, cols]
         row_starts = np.searchsorted(rows, np.arange(n + 1))
+        for array in (rows, cols, weights, row_starts):
+            array.flags.writeable = False  # fresh and frozen: __post_init__ keeps them
         return cls(n, rows, cols, weights, row_starts)
 
     @property
@@ -125,13 +158,6 @@ class EdgeList:
             out[nonempty] = np.add.reduceat(values, starts, axis=0)
         return out
 
-    @functools.cached_property
-    def _reduction(self):
-        """``(nonempty (n,) bool, starts of the non-empty rows, all rows non-empty)``."""
-        nonempty = self.row_starts[1:] > self.row_starts[:-1]
-        starts = self.row_starts[:-1][nonempty]
-        return nonempty, starts, bool(self.num_edges > 0 and nonempty.all())
-
     def _check_values(self, values) -> np.ndarray:
         values = np.asarray(values)
         if values.ndim == 0 or values.shape[0] != self.num_edges:
@@ -148,20 +174,9 @@ class EdgeList:
     def agents(self) -> np.ndarray:
         """Sorted indices of the agents that appear in some edge (as receiver or sender).
 
-        Memoized (read-only array).
+        Derived on construction (a read-only array).
         """
         return self._agents
-
-    @functools.cached_property
-    def _agents(self) -> np.ndarray:
-        agents = np.union1d(self.receivers, self.senders).astype(int)
-        agents.flags.writeable = False
-        return agents
-
-    @functools.cached_property
-    def covers_all_agents(self) -> bool:
-        """True if every agent ``0..n-1`` appears in some edge (``agents() == arange(n)``)."""
-        return int(self._agents.size) == self.num_agents
 
     @functools.cached_property
     def positions(self) -> tuple[np.ndarray, np.ndarray]:

@@ -315,9 +315,9 @@ class SwarmConsensusController(LeafSystem):
 
     def _CalcEdgeList(self, context, value) -> None:
         n = self.num_agents
-        a = as_float_array(self._adjacency.Eval(context), "adjacency input")
-        A = a.reshape(n, n)
-        if np.any(A < 0):
+        A = self._adjacency.Eval(context).reshape(n, n)
+        if not ((A >= 0.0) & (A < np.inf)).all():  # one pass; NaN fails both comparisons
+            A = as_float_array(A, "adjacency input")  # raises for a non-finite entry
             i, j = np.argwhere(A < 0)[0]
             raise ValueError(
                 "adjacency input must have non-negative weights a_ij >= 0, but "
