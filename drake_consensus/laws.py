@@ -30,7 +30,11 @@ formation ``G_i^-1 G_j = G_i*^-1 G_j*``. A consensus law evaluated on the ``G~``
 mapped back by :func:`twist_from_formation_twist`.
 
 :class:`LawSpec` names a law (it is the scenario's ``law:`` block) and :func:`evaluate_law`
-is the single unchecked fast path used by the leaf systems.
+is the single unchecked evaluation entry point; :func:`evaluate_law_packed` is the same on
+the packed pose bus, read in place (what the leaf systems call). The kernel touches only the
+agents in the edge list and uses the structure the :class:`~drake_consensus.edges.EdgeList`
+derives once (agent set, edge positions, reduction slices), so its cost per evaluation is a
+fixed number of vectorized operations over the edges.
 """
 
 # No ``from __future__ import annotations``: pydrake's yaml_load_typed reads the dataclass field
