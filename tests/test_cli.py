@@ -47,8 +47,10 @@ def test_run_sampled_writes_sampled_plot(tmp_path):
     assert result.measured_poses is not None
 
 
-@pytest.mark.skipif(shutil.which("dot") is None, reason="graphviz dot not installed")
 def test_draw_svg_and_dot(tmp_path):
+    assert shutil.which("dot"), (
+        "graphviz's dot is required (run.sh installs it: apt-get install graphviz)"
+    )
     svg = tmp_path / "d.svg"
     assert cli.main(["draw", str(FIG1), "--output", str(svg)]) == 0
     assert "<svg" in svg.read_text() and "agent_0" in svg.read_text()

@@ -256,7 +256,8 @@ def test_dynamic_velocities():
     s = load_scenario(
         "level: dynamic\ninitial: {angular_velocities: gaussian, angular_velocity_scale: 0.2}"
     )
-    r = realize(s)
+    with pytest.warns(ScenarioWarning, match="thm:4"):  # ball initial rotations, q >= pi
+        r = realize(s)
     assert r.initial_velocities.shape == (5, 6)
     assert np.all(r.initial_velocities[:, 3:] == 0) and np.any(r.initial_velocities[:, :3] != 0)
     assert realize(load_scenario("seed: 0")).initial_velocities is None

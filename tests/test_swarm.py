@@ -319,7 +319,18 @@ def test_scenario_forms_agree(measurement):
         np.testing.assert_array_equal(per_agent[key], swarm[key], err_msg=key)
 
 
-DIAGRAMS = sorted((Path(__file__).resolve().parents[1] / "diagrams").glob("*.yaml"))
+def _is_kinematic(path: Path) -> bool:
+    import yaml
+
+    return (yaml.safe_load(path.read_text()) or {}).get("level", "kinematic") == "kinematic"
+
+
+# The swarm form is kinematic only: the dynamic-level files are not parametrized here.
+DIAGRAMS = [
+    p
+    for p in sorted((Path(__file__).resolve().parents[1] / "diagrams").glob("*.yaml"))
+    if _is_kinematic(p)
+]
 
 
 @pytest.mark.slow
@@ -331,8 +342,7 @@ def test_every_experiment_in_diagrams_agrees_across_forms(path):
     from drake_consensus.systems.swarm import build_swarm_diagram
 
     scenario = load_scenario(str(path))
-    if scenario.level != "kinematic":
-        pytest.skip("the swarm form is kinematic only")
+    assert scenario.level == "kinematic"
     scenario.horizon = min(scenario.horizon, 3.0)
     per_agent = _scenario_logs(scenario, builders._build_kinematic_per_agent)
     swarm = _scenario_logs(scenario, build_swarm_diagram)

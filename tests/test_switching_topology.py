@@ -186,18 +186,20 @@ def test_fixed_topology():
     assert np.all(A_log == A.ravel())
 
 
-def test_state_is_a_copy():
+def test_state_is_the_graph_index_and_graphs_are_copies():
     stack = distinct_graphs(3, seed=7)
     schedule = graphs.SwitchingSchedule(stack[0], [0.1, 0.2], stack[1:])
     dut = SwitchingTopology(schedule=schedule)
     context = dut.CreateDefaultContext()
-    held = context.get_abstract_state(0).get_value()
-    held[0, 0] = 123.0  # a careless in-place write must not reach the schedule
-    np.testing.assert_array_equal(schedule.initial_adjacency, stack[0])
-    assert not np.shares_memory(held, schedule.initial_adjacency)
+    assert context.num_abstract_states() == 0
+    assert context.num_discrete_state_groups() == 1
+    assert context.get_discrete_state(0).size() == 1  # the index of the current graph
     A = dut.GetAdjacency(context)
-    A[:] = 0.0
-    assert dut.GetAdjacency(context)[0, 0] == 123.0
+    A[:] = 0.0  # a careless write into the returned array must not reach the system
+    np.testing.assert_array_equal(dut.GetAdjacency(context), stack[0])
+    np.testing.assert_array_equal(schedule.initial_adjacency, stack[0])
+    context.SetDiscreteState(0, [2.0])
+    np.testing.assert_array_equal(dut.get_adjacency_output_port().Eval(context), stack[2].ravel())
 
 
 def test_controllers_see_the_new_graph_after_the_event():

@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from ..graphs import SwitchingSchedule
 
@@ -27,14 +26,16 @@ class SwitchingTopology(LeafSystem):
         - adjacency
 
     - ``adjacency`` (n * n): ``A(t).ravel()`` (row-major; rows are receivers). It depends on
-      the abstract state only (no inputs, no time dependence), so consumers' caches are
+      the discrete state only (no inputs, no time dependence), so consumers' caches are
       invalidated only at switching events.
 
-    State (abstract): the current ``(n, n)`` adjacency. ``A(t)`` is piecewise constant and
+    State (discrete, one entry): the index k of the current graph among the schedule's graphs
+    (0: the initial graph, k + 1: the graph from ``t_k`` on), so a switch writes one number
+    instead of copying an ``(n, n)`` matrix. ``A(t)`` is piecewise constant and
     right-continuous (docs/conventions.md, "Switching"): ``A(t) = adjacencies[k]`` on
     ``[t_k, t_{k+1})`` with ``t_k = switching_times[k]``.
 
-    Exact switching: the graph changes in an unrestricted-update event at exactly ``t_k``, so
+    Exact switching: the graph changes in a discrete-update event at exactly ``t_k``, so
     the simulator ends an integration step at ``t_k`` and integrates from ``t_k`` on with the
     new graph (drake_cookbook §2). The events are
 
@@ -57,8 +58,7 @@ class SwitchingTopology(LeafSystem):
     ``AdvanceTo`` and sets the same graph). An initialization event sets ``A(t_0)`` for the
     context's start time ``t_0``, so simulations that start at ``t_0 != 0`` are right too.
 
-    The schedule's matrices are copied; the state is always replaced by a fresh copy
-    (``set_value``), never written in place (in-place writes would not invalidate caches).
+    The schedule's matrices are copied and kept read-only.
 
     Args:
         schedule: a :class:`~drake_consensus.graphs.SwitchingSchedule` (validated on its
@@ -83,16 +83,16 @@ class SwitchingTopology(LeafSystem):
         self._graphs.setflags(write=False)
         self._period = schedule.period
 
-        self._state_index = self.DeclareAbstractState(
-            AbstractValue.Make(self._graph_at(0.0).copy())
+        self._state_index = self.DeclareDiscreteState(
+            BasicVector([float(self._graph_index_at(0.0))])
         )
         self._adjacency_port = self.DeclareVectorOutputPort(
             name="adjacency",
             size=n * n,
             calc=self._CalcAdjacency,
-            prerequisites_of_calc={self.abstract_state_ticket(self._state_index)},
+            prerequisites_of_calc={self.discrete_state_ticket(self._state_index)},
         )
-        self.DeclareInitializationUnrestrictedUpdateEvent(update=self._Initialize)
+        self.DeclareInitializationDiscreteUpdateEvent(update=self._Initialize)
 
         # Events only for t_k >= 0 (Drake's periodic events need offset >= 0).
         first = int(np.searchsorted(self._times, 0.0, side="left"))
@@ -104,17 +104,17 @@ class SwitchingTopology(LeafSystem):
             if np.all(np.abs(drake_times - future) <= _PERIODIC_TIME_TOLERANCE * scale):
                 self._uses_periodic_event = True
                 self._first_event = first
-                self.DeclarePeriodicUnrestrictedUpdateEvent(
+                self.DeclarePeriodicDiscreteUpdateEvent(
                     period_sec=float(self._period),
                     offset_sec=float(future[0]),
                     update=self._SwitchPeriodic,
                 )
         if not self._uses_periodic_event:
             for k in range(first, self._times.size):
-                self.DeclarePeriodicUnrestrictedUpdateEvent(
+                self.DeclarePeriodicDiscreteUpdateEvent(
                     period_sec=_NEVER_AGAIN,
                     offset_sec=float(self._times[k]),
-                    update=lambda context, state, k=k: self._Switch(state, k + 1),
+                    update=lambda context, state, k=k: self._set(state, k + 1),
                 )
 
     @classmethod
@@ -143,29 +143,23 @@ class SwitchingTopology(LeafSystem):
 
     def GetAdjacency(self, context) -> np.ndarray:
         """A copy of the current ``(n, n)`` adjacency in this system's ``context``."""
-        return np.array(context.get_abstract_state(int(self._state_index)).get_value())
+        return self._graphs[self._current_index(context)].copy()
 
     def _graph_index_at(self, t: float) -> int:
         """0 before the first switch, k + 1 on ``[t_k, t_{k+1})`` (right-continuous)."""
         return int(np.searchsorted(self._times, t, side="right"))
 
-    def _graph_at(self, t: float) -> np.ndarray:
-        return self._graphs[self._graph_index_at(t)]
+    def _current_index(self, context) -> int:
+        return int(context.get_discrete_state(self._state_index).GetAtIndex(0))
 
-    def _set(self, state, index: int) -> None:
-        state.get_mutable_abstract_state(int(self._state_index)).set_value(
-            self._graphs[index].copy()
-        )
+    def _set(self, discrete_state, index: int) -> None:
+        discrete_state.get_mutable_vector(self._state_index).SetAtIndex(0, float(index))
 
     def _CalcAdjacency(self, context, output) -> None:
-        A = context.get_abstract_state(int(self._state_index)).get_value()
-        output.SetFromVector(A.ravel())
+        output.SetFromVector(self._graphs[self._current_index(context)].ravel())
 
-    def _Initialize(self, context, state) -> None:
-        self._set(state, self._graph_index_at(context.get_time()))
-
-    def _Switch(self, state, index: int) -> None:
-        self._set(state, index)
+    def _Initialize(self, context, discrete_state) -> None:
+        self._set(discrete_state, self._graph_index_at(context.get_time()))
 
     def _SwitchPeriodic(self, context, state) -> None:
         offset = self._times[self._first_event]
