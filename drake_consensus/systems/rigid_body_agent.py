@@ -7,7 +7,8 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from .._checks import as_float_array, check_nonnegative, check_poses, check_shape
 from ..dynamic_laws import _cross, check_inertia, check_masses
-from ..lie import make_pose, quaternion_to_rotation, rotation_to_quaternion
+from ..lie import make_pose, rotation_to_quaternion
+from .kinematic_agent import kinematic_state_derivative, poses_from_kinematic_state
 
 __all__ = ["RigidBodyAgent"]
 
@@ -37,7 +38,9 @@ class RigidBodyAgent(LeafSystem):
     product. The term with ``lambda = norm_stabilization`` is the same constraint stabilisation
     as in :class:`~drake_consensus.systems.KinematicAgent`: it damps the drift of ``|q|``
     without changing ``q / |q|`` (it is parallel to q), so the rotation trajectory is exactly
-    that of (16). Outputs depend on the state only (no direct feedthrough).
+    that of (16). The ``q`` and ``T`` rows are those of the kinematic agent, computed by the same
+    function (``kinematic_agent.kinematic_state_derivative``) with the state's ``[omega; v]`` as
+    the twist. Outputs depend on the state only (no direct feedthrough).
 
     Args:
         inertia: ``J (3, 3)`` about the centre of mass in B, symmetric positive definite.
@@ -108,54 +111,40 @@ class RigidBodyAgent(LeafSystem):
 
     def GetPose(self, context) -> np.ndarray:
         """The pose ``G (4, 4)`` in this system's ``context`` (rotation from ``q / |q|``)."""
-        x = context.get_continuous_state_vector().CopyToVector()
-        return make_pose(quaternion_to_rotation(x[:4]), x[7:10])
+        row = self._pose_row(context.get_continuous_state_vector().CopyToVector())
+        return make_pose(row[:9].reshape(3, 3), row[9:])
 
     def GetVelocity(self, context) -> np.ndarray:
         """The body velocity ``[omega; v] (6,)`` in this system's ``context``."""
         x = context.get_continuous_state_vector().CopyToVector()
-        return np.concatenate([x[4:7], x[10:13]])
+        return x[_VELOCITY]
+
+    @staticmethod
+    def _pose_row(x):
+        return poses_from_kinematic_state(x[_KINEMATIC][None])[0]
 
     def _CalcPose(self, context, output):
-        x = context.get_continuous_state_vector().CopyToVector()
-        R = quaternion_to_rotation(x[:4])
-        output.SetFromVector(np.concatenate([R.ravel(), x[7:10]]))
+        output.SetFromVector(self._pose_row(context.get_continuous_state_vector().CopyToVector()))
 
     def _CalcVelocity(self, context, output):
-        x = context.get_continuous_state_vector().CopyToVector()
-        output.SetFromVector(np.concatenate([x[4:7], x[10:13]]))
+        output.SetFromVector(context.get_continuous_state_vector().CopyToVector()[_VELOCITY])
 
     def DoCalcTimeDerivatives(self, context, derivatives):
-        # Scalar arithmetic: for one body it is several times faster than small numpy calls.
         x = context.get_continuous_state_vector().CopyToVector()
-        qw, qx, qy, qz, wx, wy, wz, _, _, _, vx, vy, vz = x.tolist()
         tau_f = self._wrench.Eval(context)
-        # dq/dt = q (x) [0, omega] / 2 + lambda (1 - |q|^2) q
-        s = self._lambda * (1.0 - (qw * qw + qx * qx + qy * qy + qz * qz))
-        q_dot = [
-            0.5 * (-qx * wx - qy * wy - qz * wz) + s * qw,
-            0.5 * (qw * wx + qy * wz - qz * wy) + s * qx,
-            0.5 * (qw * wy - qx * wz + qz * wx) + s * qy,
-            0.5 * (qw * wz + qx * wy - qy * wx) + s * qz,
-        ]
-        omega = x[4:7]
-        J_omega = self._J @ omega
-        omega_dot = self._J_inv @ (tau_f[:3] - _cross(omega, J_omega))
-        # dT/dt = R(q / |q|) v
-        n2 = qw * qw + qx * qx + qy * qy + qz * qz
-        w, a, b, c = qw, qx, qy, qz
-        k = 2.0 / n2
-        T_dot = [
-            (1 - k * (b * b + c * c)) * vx + k * (a * b - w * c) * vy + k * (a * c + w * b) * vz,
-            k * (a * b + w * c) * vx + (1 - k * (a * a + c * c)) * vy + k * (b * c - w * a) * vz,
-            k * (a * c - w * b) * vx + k * (b * c + w * a) * vy + (1 - k * (a * a + b * b)) * vz,
-        ]
-        m = self._m
-        v_dot = [
-            tau_f[3] / m - (wy * vz - wz * vy),
-            tau_f[4] / m - (wz * vx - wx * vz),
-            tau_f[5] / m - (wx * vy - wy * vx),
-        ]
-        derivatives.get_mutable_vector().SetFromVector(
-            np.concatenate([q_dot, omega_dot, T_dot, v_dot])
-        )
+        xi = x[_VELOCITY]
+        kinematic = kinematic_state_derivative(
+            x[_KINEMATIC][None], xi[None], self._lambda, self._pose.Eval(context)[None]
+        )[0]
+        omega, v = xi[:3], xi[3:]
+        x_dot = np.empty(13)
+        x_dot[_KINEMATIC] = kinematic  # dq/dt, dT/dt
+        x_dot[4:7] = self._J_inv @ (tau_f[:3] - _cross(omega, self._J @ omega))
+        x_dot[10:13] = tau_f[3:] / self._m - _cross(omega, v)
+        derivatives.get_mutable_vector().SetFromVector(x_dot)
+
+
+_KINEMATIC = np.array([0, 1, 2, 3, 7, 8, 9])
+"""Indices of ``[q_wxyz, T]`` in the 13-state (the kinematic agent's 7-state)."""
+_VELOCITY = np.array([4, 5, 6, 10, 11, 12])
+"""Indices of ``[omega; v]`` in the 13-state."""
