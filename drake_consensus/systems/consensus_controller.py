@@ -72,7 +72,11 @@ class ConsensusController(LeafSystem):
     Cost: the edge list of row i is derived in a cache entry whose only prerequisite is the
     ``adjacency`` input, so it is re-derived only when the graph changes (at switching events
     of a :class:`SwitchingTopology`); each evaluation of ``twist`` then unpacks only the poses
-    of agent i and its neighbours, O(deg_i).
+    of agent i and its neighbours, O(deg_i). Feed ``adjacency`` from a
+    :class:`SwitchingTopology` (also for a fixed graph: ``SwitchingTopology.Fixed(A)``): Drake's
+    ``ConstantVectorSource`` declares its output with the default prerequisites (time, state,
+    ...), so its value counts as changed at every step and the edge list would be re-derived
+    at every evaluation (correct, but slower).
 
     Args:
         agent_index: i, in ``0..num_agents-1``.

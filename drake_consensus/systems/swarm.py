@@ -248,6 +248,9 @@ class SwarmConsensusController(LeafSystem):
     agent in its body frame. The :class:`~edges.EdgeList` of the current graph is a cache
     entry (``edge_list``) whose only prerequisite is the ``adjacency`` input port: it is
     re-derived only when the graph switches (counted in :attr:`num_edge_list_derivations`).
+    Feed it from a :class:`SwitchingTopology` (``.Fixed(A)`` for a fixed graph): Drake's
+    ``ConstantVectorSource`` declares its output with the default prerequisites, so the edge
+    list would be re-derived at every evaluation (correct, but slower).
 
     Args:
         num_agents: n >= 1.
