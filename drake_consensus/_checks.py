@@ -159,3 +159,18 @@ def check_choice(value, choices, name: str) -> str:
     if not valid:
         raise ValueError(f"{name} must be one of {sorted(choices)}, got {value!r}")
     return value
+
+
+def check_weights(A: np.ndarray, name: str) -> np.ndarray:
+    """Raise unless every entry of ``A`` is finite and ``>= 0`` (one pass on the fast path).
+
+    For adjacency matrices arriving on an input port during a simulation.
+    """
+    if not ((A >= 0.0) & (A < np.inf)).all():  # NaN fails both comparisons
+        A = as_float_array(A, name)  # raises for a non-finite entry
+        index = tuple(int(k) for k in np.argwhere(A < 0)[0])
+        raise ValueError(
+            f"{name} must have non-negative weights a_ij >= 0, but {name}{list(index)} = "
+            f"{float(A[index])!r}"
+        )
+    return A

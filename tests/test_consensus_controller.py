@@ -312,3 +312,19 @@ def test_documented_ports_match_declared_ports(make):
     declared_outputs = [dut.get_output_port(k).get_name() for k in range(dut.num_output_ports())]
     assert documented["input_ports"] == declared_inputs
     assert documented["output_ports"] == declared_outputs
+
+
+@pytest.mark.parametrize(
+    "bad, message", [(-1.0, r"adjacency input\[0, 2\] = -1.0"), (np.nan, "finite")]
+)
+def test_bad_adjacency_input_is_a_clear_error(bad, message):
+    rng = np.random.default_rng(3)
+    G = lie.make_pose(lie.random_rotations(3, rng), rng.standard_normal((3, 3)))
+    dut = ConsensusController(agent_index=0, num_agents=3, law=laws.LawSpec(kind="first_absolute"))
+    context = dut.CreateDefaultContext()
+    dut.GetInputPort("poses").FixValue(context, layout.pack_poses(G))
+    A = np.eye(3)
+    A[0, 2] = bad
+    dut.GetInputPort("adjacency").FixValue(context, A.ravel())
+    with pytest.raises(ValueError, match=message):
+        dut.GetOutputPort("twist").Eval(context)

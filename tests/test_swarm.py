@@ -267,7 +267,9 @@ def test_bad_input_raises():
     A = np.eye(3)
     A[0, 2] = -1.0
     dut.GetInputPort("adjacency").FixValue(context, A.ravel())
-    with pytest.raises(ValueError, match=r"non-negative weights a_ij >= 0, but A\[0, 2\] = -1.0"):
+    with pytest.raises(
+        ValueError, match=r"non-negative weights a_ij >= 0, but adjacency input\[0, 2\] = -1.0"
+    ):
         dut.GetOutputPort("twists").Eval(context)
     A[0, 2] = np.nan
     dut.GetInputPort("adjacency").FixValue(context, A.ravel())

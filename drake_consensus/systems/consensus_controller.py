@@ -10,7 +10,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from .. import laws
-from .._checks import check_agents, check_poses
+from .._checks import check_agents, check_poses, check_weights
 from ..edges import EdgeList
 from ..layout import POSE_SIZE, unpack_adjacency
 
@@ -190,7 +190,9 @@ class ConsensusController(LeafSystem):
         return _Neighbourhood(agents=agents, edges=edges, receiver=0, G_star=G_star)
 
     def _CalcNeighbourhood(self, context, value) -> None:
-        A = unpack_adjacency(self._adjacency_port.Eval(context), self._n)
+        A = check_weights(
+            unpack_adjacency(self._adjacency_port.Eval(context), self._n), "adjacency input"
+        )
         value.set_value(self._derive_neighbourhood(A))
 
     def _CalcTwist(self, context, output) -> None:

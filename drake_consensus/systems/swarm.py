@@ -32,7 +32,7 @@ from pydrake.systems.framework import (
 )
 
 from .. import laws
-from .._checks import as_float_array, check_nonnegative, check_poses, check_positive
+from .._checks import check_nonnegative, check_poses, check_positive, check_weights
 from ..edges import EdgeList
 from ..layout import POSE_SIZE, pack_poses, unpack_poses
 from ..lie import project_to_rotation, rotation_to_quaternion, se3_exp
@@ -318,14 +318,7 @@ class SwarmConsensusController(LeafSystem):
 
     def _CalcEdgeList(self, context, value) -> None:
         n = self.num_agents
-        A = self._adjacency.Eval(context).reshape(n, n)
-        if not ((A >= 0.0) & (A < np.inf)).all():  # one pass; NaN fails both comparisons
-            A = as_float_array(A, "adjacency input")  # raises for a non-finite entry
-            i, j = np.argwhere(A < 0)[0]
-            raise ValueError(
-                "adjacency input must have non-negative weights a_ij >= 0, but "
-                f"A[{i}, {j}] = {float(A[i, j])!r}"
-            )
+        A = check_weights(self._adjacency.Eval(context).reshape(n, n), "adjacency input")
         self.num_edge_list_derivations += 1
         value.set_value(EdgeList.from_adjacency(A, check=False))
 
