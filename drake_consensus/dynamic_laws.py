@@ -244,6 +244,14 @@ def _edges(A, num_agents: int) -> EdgeList:
     return EdgeList.from_adjacency(A)
 
 
+def _agent_poses(value, name: str = "G") -> np.ndarray:
+    """Poses of the agents ``(n, 4, 4)`` in SE(3), else a ValueError naming the problem."""
+    G = check_poses(as_float_array(value, name), name)
+    if G.ndim != 3:
+        raise ValueError(f"{name} must be poses (n, 4, 4), got shape {G.shape}")
+    return G
+
+
 def _vectors(value, num_agents, name):
     x = as_float_array(value, name)
     check_shape(x, (num_agents, 3), name)
@@ -348,7 +356,7 @@ def v_bar(G, v, A) -> np.ndarray:
 
     ``G``: poses ``(n, 4, 4)``; ``v``: body linear velocities ``(n, 3)`` (m/s). Returns ``(n, 3)``.
     """
-    G = check_poses(as_float_array(G, "G"), "G")
+    G = _agent_poses(G)
     n = G.shape[0]
     v = _vectors(v, n, "v")
     edges = _edges(A, n)
@@ -566,9 +574,7 @@ def force_law(G, omega, v, A, mass, gain) -> np.ndarray:
     ``f_i = m_i(-k_i v-bar_i + sum_j a_ij R_i^T (R_j v_j - R_i v_i)
     - sum_j a_ij omega_i^ R_i^T (T_j - T_i) + omega_i^ v_i)``.
     """
-    G = check_poses(as_float_array(G, "G"), "G")
-    if G.ndim != 3:
-        raise ValueError(f"G must be poses (n, 4, 4), got shape {G.shape}")
+    G = _agent_poses(G)
     n = G.shape[0]
     omega = _vectors(omega, n, "omega")
     v = _vectors(v, n, "v")
@@ -634,9 +640,7 @@ def dynamic_wrench(
     """
     if check:
         spec = dataclasses.replace(spec).validate()
-        G = check_poses(as_float_array(G, "G"), "G")
-        if G.ndim != 3:
-            raise ValueError(f"G must be poses (n, 4, 4), got shape {G.shape}")
+        G = _agent_poses(G)
         n = G.shape[0]
         omega = _vectors(omega, n, "omega")
         v = _vectors(v, n, "v")
