@@ -2,12 +2,13 @@
 
 Subcommands:
 
-- ``run SCENARIO.yaml [--output DIR] [--horizon T] [--seed S]``: simulate, write
-  ``result.npz``, the plots (PNG) and the resolved ``scenario.yaml`` into DIR, print a summary
+- ``run SCENARIO.yaml [--output DIR] [--horizon T] [--seed S] [--meshcat FILE.html]``: simulate,
+  write ``result.npz``, the plots (PNG) and the resolved ``scenario.yaml`` into DIR, print a summary
   with the final disagreement. Plots: ``formation_vs_consensus``, ``translations``,
   ``disagreement`` always; ``rotation_errors`` (Fig. 2) on the kinematic level;
   ``dynamic_consensus`` (the Section 7 figure) and ``velocities`` on the dynamic level;
-  ``sampled`` with sampled measurements;
+  ``sampled`` with sampled measurements; with ``--meshcat`` also a 3-D animation of the agents
+  (:func:`drake_consensus.visualization.animate_result`, self-contained HTML);
 - ``draw SCENARIO.yaml [--output FILE.svg] [--max-depth N]``: the block diagram through
   Graphviz's ``dot`` (``.svg``, ``.png``, ``.pdf`` or ``.dot`` for the raw text);
 - ``montecarlo ...`` (:mod:`drake_consensus.montecarlo`) and ``reproduce ...``
@@ -57,6 +58,12 @@ def _add_run(subparsers):
     p.add_argument("--horizon", type=float, default=None, help="override the horizon [s]")
     p.add_argument("--seed", type=int, default=None, help="override the seed")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument(
+        "--meshcat",
+        metavar="FILE.html",
+        default=None,
+        help="also write a 3-D Meshcat animation of the agents (self-contained HTML)",
+    )
     p.set_defaults(func=_run_command)
 
 
@@ -159,6 +166,12 @@ def _run_command(args) -> int:
             figures["sampled"] = plotting.plot_sampled(result)
         for name, fig in figures.items():
             written.append(plotting.save_figure(fig, output / f"{name}.png"))
+    if args.meshcat is not None:
+        from .visualization import animate_result
+
+        animate_result(result, args.meshcat)
+        written.append(pathlib.Path(args.meshcat))
+        print(f"wrote the Meshcat animation to {args.meshcat}")
     summary = result.final_summary()
     law = result.metadata.get("law", "")
     wall = result.metadata.get("wall_time_s", float("nan"))
