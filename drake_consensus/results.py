@@ -111,6 +111,8 @@ class SimulationResult:
                 f"got {self.poses.shape}"
             )
         n = self.poses.shape[1]
+        if n == 0:
+            raise ValueError(f"poses must hold at least one agent, got shape {self.poses.shape}")
         if self.velocities is not None:
             self.velocities = np.asarray(self.velocities, dtype=float)
             if self.velocities.shape != (m, n, 6):

@@ -172,3 +172,8 @@ def test_bad_shapes_and_files(tmp_path):
     np.savez(tmp_path / "other.npz", a=np.zeros(2))
     with pytest.raises(ValueError, match="not a SimulationResult file"):
         SimulationResult.load(tmp_path / "other.npz")
+
+
+def test_a_result_without_agents_is_a_clear_error():
+    with pytest.raises(ValueError, match="at least one agent"):
+        SimulationResult(times=np.zeros(3), poses=np.zeros((3, 0, 4, 4)))
