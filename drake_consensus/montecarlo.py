@@ -1136,6 +1136,10 @@ def run_campaign(
         try:
             _dispatch(context, pending, workers, mp_context, finish)
         except KeyboardInterrupt as interrupt:
+            if backend is not None:
+                # The store is the record of what finished: a Ctrl-C that lands between
+                # writing a run and noting it in memory must not drop it from the summary.
+                done.update(backend.read()[1])
             raise CampaignInterrupted(summary(), store) from interrupt
         finally:
             bar.close()
