@@ -119,6 +119,22 @@ def check_poses(value, name: str = "G", tolerance: float = ROTATION_TOLERANCE) -
     return G
 
 
+def check_pose_stack(value, name: str = "G") -> np.ndarray:
+    """A stack of agents' poses ``(n, 4, 4)`` in SE(3), as float64."""
+    G = check_poses(value, name)
+    if G.ndim != 3:
+        raise ValueError(f"{name} must be a stack of poses of shape (n, 4, 4), got {G.shape}")
+    return G
+
+
+def check_rotation_stack(value, name: str = "R") -> np.ndarray:
+    """A stack of agents' rotations ``(n, 3, 3)``, as float64."""
+    R = check_rotations(value, name)
+    if R.ndim != 3:
+        raise ValueError(f"{name} must be a stack of rotations of shape (n, 3, 3), got {R.shape}")
+    return R
+
+
 def check_agents(array: np.ndarray, num_agents: int, name: str) -> None:
     """Raise unless the leading (agent) axis has length ``num_agents``."""
     if array.ndim == 0 or array.shape[0] != num_agents:

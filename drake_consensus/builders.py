@@ -122,33 +122,30 @@ def AddKinematicAgents(*, builder, initial_poses, sampled_period: float | None =
     return agents
 
 
+def _add_bus(builder, systems, what: str, port: str, size: int, name: str):
+    """A ``Multiplexer`` named ``name`` gathering output ``port`` (``size`` each) of ``systems``."""
+    _check_builder(builder)
+    systems = list(systems)
+    if not systems:
+        raise ValueError(f"{what} must be a non-empty list of {what[:-1]} systems")
+    mux = builder.AddSystem(Multiplexer([size] * len(systems)))
+    mux.set_name(name)
+    for i, system in enumerate(systems):
+        builder.Connect(system.GetOutputPort(port), mux.get_input_port(i))
+    return mux
+
+
 def AddPoseBus(*, builder, agents, name: str = "pose_bus"):
     """Add a ``Multiplexer`` gathering the agents' 12-entry ``pose`` outputs into the pose bus.
 
     Returns the multiplexer; its output 0 is the ``12 n`` pose bus (agent 0 first).
     """
-    _check_builder(builder)
-    agents = list(agents)
-    if not agents:
-        raise ValueError("agents must be a non-empty list of agent systems")
-    mux = builder.AddSystem(Multiplexer([POSE_SIZE] * len(agents)))
-    mux.set_name(name)
-    for i, agent in enumerate(agents):
-        builder.Connect(agent.GetOutputPort("pose"), mux.get_input_port(i))
-    return mux
+    return _add_bus(builder, agents, "agents", "pose", POSE_SIZE, name)
 
 
 def AddTwistBus(*, builder, controllers, name: str = "twist_bus"):
     """Add a ``Multiplexer`` gathering the controllers' ``twist`` outputs (6 n, for logging)."""
-    _check_builder(builder)
-    controllers = list(controllers)
-    if not controllers:
-        raise ValueError("controllers must be a non-empty list of controller systems")
-    mux = builder.AddSystem(Multiplexer([TWIST_SIZE] * len(controllers)))
-    mux.set_name(name)
-    for i, controller in enumerate(controllers):
-        builder.Connect(controller.GetOutputPort("twist"), mux.get_input_port(i))
-    return mux
+    return _add_bus(builder, controllers, "controllers", "twist", TWIST_SIZE, name)
 
 
 def AddSwitchingTopology(*, builder, schedule, name: str = "topology"):

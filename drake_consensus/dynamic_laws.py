@@ -86,6 +86,7 @@ import numpy as np
 from ._checks import (
     as_float_array,
     check_choice,
+    check_pose_stack,
     check_poses,
     check_positive,
     check_rotations,
@@ -246,10 +247,7 @@ def _edges(A, num_agents: int) -> EdgeList:
 
 def _agent_poses(value, name: str = "G") -> np.ndarray:
     """Poses of the agents ``(n, 4, 4)`` in SE(3), else a ValueError naming the problem."""
-    G = check_poses(as_float_array(value, name), name)
-    if G.ndim != 3:
-        raise ValueError(f"{name} must be poses (n, 4, 4), got shape {G.shape}")
-    return G
+    return check_pose_stack(as_float_array(value, name), name)
 
 
 def _vectors(value, num_agents, name):

@@ -46,9 +46,10 @@ import numpy as np
 from ._checks import (
     as_float_array,
     check_choice,
+    check_pose_stack,
     check_poses,
     check_positive,
-    check_rotations,
+    check_rotation_stack,
     check_trailing_shape,
 )
 from .edges import EdgeList
@@ -461,21 +462,11 @@ def _edges_for(A, num_agents: int, what: str, check: bool) -> EdgeList:
 
 
 def _poses(G, check: bool, name: str = "G") -> np.ndarray:
-    if not check:
-        return np.asarray(G, dtype=float)
-    G = check_poses(G, name)
-    if G.ndim != 3:
-        raise ValueError(f"{name} must be a stack of poses of shape (n, 4, 4), got {G.shape}")
-    return G
+    return check_pose_stack(G, name) if check else np.asarray(G, dtype=float)
 
 
 def _rotations(R, check: bool, name: str = "R") -> np.ndarray:
-    if not check:
-        return np.asarray(R, dtype=float)
-    R = check_rotations(R, name)
-    if R.ndim != 3:
-        raise ValueError(f"{name} must be a stack of rotations of shape (n, 3, 3), got {R.shape}")
-    return R
+    return check_rotation_stack(R, name) if check else np.asarray(R, dtype=float)
 
 
 def _pose_law(kind, rotation, translation, G, A, check):
