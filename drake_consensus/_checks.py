@@ -6,6 +6,8 @@ and what was expected (see docs/conventions.md, "Errors").
 
 from __future__ import annotations
 
+import operator
+
 import numpy as np
 
 ROTATION_TOLERANCE = 1e-6
@@ -142,6 +144,21 @@ def check_agents(array: np.ndarray, num_agents: int, name: str) -> None:
             f"{name} must have one entry per agent on its leading axis ({num_agents} agents), "
             f"got shape {array.shape}"
         )
+
+
+def check_count(value, name: str, *, minimum: int = 1, upper: int | None = None) -> int:
+    """An integer count (Python or numpy integer, not a bool) with ``minimum <= value``
+    (and ``value < upper`` when given), returned as a Python ``int``."""
+    bound = f">= {minimum}" if upper is None else f"in [{minimum}, {upper})"
+    if isinstance(value, bool | np.bool_):
+        raise ValueError(f"{name} must be an integer {bound}, got {value!r}")
+    try:
+        k = operator.index(value)
+    except TypeError:
+        raise ValueError(f"{name} must be an integer {bound}, got {value!r}") from None
+    if k < minimum or (upper is not None and k >= upper):
+        raise ValueError(f"{name} must be an integer {bound}, got {value!r}")
+    return int(k)
 
 
 def check_positive(value, name: str) -> float:

@@ -9,6 +9,7 @@ import numpy as np
 
 __all__ = [
     "POSE_SIZE",
+    "TWIST_SIZE",
     "pack_adjacency",
     "pack_poses",
     "unpack_adjacency",
@@ -17,6 +18,9 @@ __all__ = [
 
 POSE_SIZE = 12
 """Entries per agent on a pose port: ``[R.ravel() (row-major), T]``."""
+
+TWIST_SIZE = 6
+"""Entries per agent on a twist port: the body twist ``[omega; v]`` (rad/s, m/s, body frame)."""
 
 
 def pack_poses(G) -> np.ndarray:
