@@ -631,6 +631,8 @@ class Realization:
         initial_velocities: ``(n, 6)`` body twists [omega; v] at t = 0 (dynamic level) or None.
         noise_seed: integer seed of the measurement noise.
         seeds: the child ``SeedSequence`` of each stream (``STREAMS``).
+        inertias: ``(n, 3, 3)`` body-frame inertias J_i [kg m^2] (dynamic level) or None.
+        masses: ``(n,)`` masses m_i [kg] (dynamic level) or None.
     """
 
     num_agents: int
@@ -641,6 +643,8 @@ class Realization:
     initial_velocities: np.ndarray | None
     noise_seed: int
     seeds: dict
+    inertias: np.ndarray | None = None
+    masses: np.ndarray | None = None
 
     def formation_coordinates(self) -> np.ndarray:
         """``G~_i(0) = G_i(0) G_i*^-1`` (the poses themselves without a formation)."""
@@ -759,8 +763,10 @@ def realize(scenario: Scenario, *, warn: bool = True) -> Realization:
     else:
         G0 = drawn
 
-    velocities = None
+    velocities = inertias = masses = None
     if s.level == "dynamic":
+        inertias = _inertias(s)
+        masses = _masses(s)
         rng = rngs["velocities"]
         explicit_v = (
             np.stack([np.asarray(v, float) for v in ini.velocities]) if ini.velocities else None
@@ -781,6 +787,8 @@ def realize(scenario: Scenario, *, warn: bool = True) -> Realization:
         initial_velocities=velocities,
         noise_seed=noise_seed,
         seeds=seeds,
+        inertias=inertias,
+        masses=masses,
     )
     if warn:
         for message in region_warnings(s, realization):

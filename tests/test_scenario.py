@@ -322,3 +322,20 @@ def test_scenario_law_is_a_lawspec():
     assert isinstance(s.law, LawSpec)
     assert dataclasses.asdict(s.law)["representation"] == "rodrigues"
     assert math.isclose(load_scenario("").initial.max_angle, math.pi / 2)
+
+
+def test_realization_carries_inertias_and_masses():
+    s = load_scenario(
+        "level: dynamic\nnum_agents: 3\ninitial: {rotations: identity}\n"
+        "dynamic: {inertias: [[[1, 0, 0], [0, 2, 0], [0, 0, 3]], [[2, 0, 0], [0, 2, 0], [0, 0, 2]],"
+        " [[1, 0.1, 0], [0.1, 1, 0], [0, 0, 1]]], masses: [1.0, 2.0, 3.5]}"
+    )
+    r = realize(s)
+    assert r.inertias.shape == (3, 3, 3) and r.masses.shape == (3,)
+    np.testing.assert_array_equal(r.inertias[0], np.diag([1.0, 2.0, 3.0]))
+    np.testing.assert_array_equal(r.masses, [1.0, 2.0, 3.5])
+    shared = realize(load_scenario("level: dynamic\nnum_agents: 2\ninitial: {rotations: identity}"))
+    np.testing.assert_array_equal(shared.inertias, np.stack([np.eye(3)] * 2))
+    np.testing.assert_array_equal(shared.masses, [1.0, 1.0])
+    kinematic = realize(load_scenario("seed: 0"))
+    assert kinematic.inertias is None and kinematic.masses is None
