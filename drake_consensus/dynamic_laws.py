@@ -94,7 +94,7 @@ from ._checks import (
 )
 from .edges import EdgeList
 from .graphs import check_adjacency
-from .lie import so3_log
+from .lie import cross, matvec, so3_log
 from .representations import REPRESENTATIONS, get_representation
 
 __all__ = [
@@ -271,20 +271,6 @@ def _rotations_of(G_or_R, name):
 # -- small helpers ----------------------------------------------------------------------------
 
 
-_LEVI_CIVITA = np.zeros((3, 3, 3))
-_LEVI_CIVITA[[0, 1, 2], [1, 2, 0], [2, 0, 1]] = 1.0
-_LEVI_CIVITA[[0, 2, 1], [2, 1, 0], [1, 0, 2]] = -1.0
-
-
-def _cross(a, b):
-    """Batched cross product ``a x b`` (one einsum call; np.cross is slow for small batches)."""
-    return np.einsum("ijk,...j,...k->...i", _LEVI_CIVITA, a, b)
-
-
-def _matvec(M, x):
-    return np.einsum("...ij,...j->...i", M, x)
-
-
 def _active(edges: EdgeList) -> np.ndarray:
     """Boolean ``(n,)``: agents that receive at least one edge."""
     return edges.row_starts[1:] > edges.row_starts[:-1]
@@ -360,7 +346,7 @@ def v_bar(G, v, A) -> np.ndarray:
     edges = _edges(A, n)
     R, T = G[:, :3, :3], G[:, :3, 3]
     r, s = edges.receivers, edges.senders
-    T_rel = _matvec(np.swapaxes(R[r], -1, -2), T[s] - T[r])
+    T_rel = matvec(np.swapaxes(R[r], -1, -2), T[s] - T[r])
     return v - edges.weighted_sum(T_rel)
 
 
@@ -373,7 +359,7 @@ def relative_angular_velocity(R, omega, edges) -> np.ndarray:
     n = R.shape[0]
     omega = _vectors(omega, n, "omega")
     edges = _edges(edges, n)
-    return _matvec(_relative_rotations(R, edges), omega[edges.senders]) - omega[edges.receivers]
+    return matvec(_relative_rotations(R, edges), omega[edges.senders]) - omega[edges.receivers]
 
 
 # -- commanded accelerations ------------------------------------------------------------------
@@ -389,7 +375,7 @@ def rotation_acceleration_absolute(R, omega, edges: EdgeList) -> np.ndarray:
     Lw = np.zeros_like(omega)
     if idx.size:
         _, L = _jacobian_of_log(REPRESENTATIONS["axis_angle"], x[idx])
-        Lw[idx] = _matvec(L, omega[idx])
+        Lw[idx] = matvec(L, omega[idx])
     r, s = edges.receivers, edges.senders
     acc = -x + edges.weighted_sum(Lw[s] - Lw[r] - w_bar[r])
     acc[~_active(edges)] = 0.0
@@ -420,7 +406,7 @@ def rotation_acceleration_from_relative(
     w_bar = omega - edges.weighted_sum(y)
     k = np.asarray(gain, dtype=float)
     k = k[:, None] if k.ndim else k
-    acc = -k * w_bar + edges.weighted_sum(_matvec(L_minus, omega_rel))
+    acc = -k * w_bar + edges.weighted_sum(matvec(L_minus, omega_rel))
     acc[~_active(edges)] = 0.0
     return acc
 
@@ -428,7 +414,7 @@ def rotation_acceleration_from_relative(
 def rotation_acceleration_relative(R, omega, edges: EdgeList, gain, representation="sin"):
     """Commanded ``domega_i/dt`` of (19) from absolute states (forms ``R_ij``, ``omega_ij``)."""
     R_rel = _relative_rotations(R, edges)
-    omega_rel = _matvec(R_rel, omega[edges.senders]) - omega[edges.receivers]
+    omega_rel = matvec(R_rel, omega[edges.senders]) - omega[edges.receivers]
     return rotation_acceleration_from_relative(R_rel, omega_rel, omega, edges, gain, representation)
 
 
@@ -448,7 +434,7 @@ def translation_acceleration_from_relative(
     sum_T = edges.weighted_sum(T_rel)
     k = np.asarray(gain, dtype=float)
     k = k[:, None] if k.ndim else k
-    acc = -k * (v - sum_T) + edges.weighted_sum(v_rel) - _cross(omega, sum_T)
+    acc = -k * (v - sum_T) + edges.weighted_sum(v_rel) - cross(omega, sum_T)
     acc[~_active(edges)] = 0.0
     return acc
 
@@ -458,8 +444,8 @@ def translation_acceleration(G, omega, v, edges: EdgeList, gain) -> np.ndarray:
     R, T = G[:, :3, :3], G[:, :3, 3]
     r, s = edges.receivers, edges.senders
     Rt_r = np.swapaxes(R[r], -1, -2)
-    T_rel = _matvec(Rt_r, T[s] - T[r])
-    v_rel = _matvec(Rt_r @ R[s], v[s]) - v[r]
+    T_rel = matvec(Rt_r, T[s] - T[r])
+    v_rel = matvec(Rt_r @ R[s], v[s]) - v[r]
     return translation_acceleration_from_relative(T_rel, v_rel, omega, v, edges, gain)
 
 
@@ -478,11 +464,11 @@ def inverse_dynamics(omega, v, omega_dot, v_dot, inertia, mass) -> np.ndarray:
 
 
 def _torque(inertia, omega, omega_dot):
-    return _matvec(inertia, omega_dot) + _cross(omega, _matvec(inertia, omega))
+    return matvec(inertia, omega_dot) + cross(omega, matvec(inertia, omega))
 
 
 def _force(mass, omega, v, v_dot):
-    return np.asarray(mass)[..., None] * (v_dot + _cross(omega, v))
+    return np.asarray(mass)[..., None] * (v_dot + cross(omega, v))
 
 
 def forward_dynamics(omega, v, wrench, inertia, mass):
@@ -492,9 +478,9 @@ def forward_dynamics(omega, v, wrench, inertia, mass):
     """
     wrench = np.asarray(wrench, dtype=float)
     tau, f = wrench[..., :3], wrench[..., 3:]
-    rhs = tau - _cross(omega, _matvec(inertia, omega))
+    rhs = tau - cross(omega, matvec(inertia, omega))
     omega_dot = np.linalg.solve(inertia, rhs[..., None])[..., 0]
-    v_dot = f / np.asarray(mass)[..., None] - _cross(omega, v)
+    v_dot = f / np.asarray(mass)[..., None] - cross(omega, v)
     return omega_dot, v_dot
 
 
@@ -513,10 +499,10 @@ def formation_coordinates(G, omega, v, G_star):
     R_t = R @ np.swapaxes(Rs, -1, -2)
     G_t = np.zeros(G.shape)
     G_t[..., :3, :3] = R_t
-    G_t[..., :3, 3] = T - _matvec(R_t, Ts)
+    G_t[..., :3, 3] = T - matvec(R_t, Ts)
     G_t[..., 3, 3] = 1.0
-    omega_t = _matvec(Rs, omega)
-    v_t = _matvec(Rs, v) - _cross(omega_t, Ts)
+    omega_t = matvec(Rs, omega)
+    v_t = matvec(Rs, v) - cross(omega_t, Ts)
     return G_t, omega_t, v_t
 
 
@@ -527,7 +513,7 @@ def accelerations_from_formation(omega_t_dot, v_t_dot, G_star):
     """
     Rs_t = np.swapaxes(G_star[..., :3, :3], -1, -2)
     Ts = G_star[..., :3, 3]
-    return _matvec(Rs_t, omega_t_dot), _matvec(Rs_t, v_t_dot + _cross(omega_t_dot, Ts))
+    return matvec(Rs_t, omega_t_dot), matvec(Rs_t, v_t_dot + cross(omega_t_dot, Ts))
 
 
 # -- validated per-law entry points -----------------------------------------------------------
@@ -663,7 +649,7 @@ def dynamic_wrench(
         acc_t = consensus_accelerations(spec, G_t, omega_t, v_t, edges)
         if spec.rotation == "none":  # the actual (torque-free) angular acceleration
             free, _ = forward_dynamics(omega, v, np.zeros((n, 6)), inertia, mass)
-            acc_t[:, :3] = _matvec(G_star[:, :3, :3], free)
+            acc_t[:, :3] = matvec(G_star[:, :3, :3], free)
         omega_dot, v_dot = accelerations_from_formation(acc_t[:, :3], acc_t[:, 3:], G_star)
     wrench = inverse_dynamics(omega, v, omega_dot, v_dot, inertia, mass)
     if spec.rotation == "none":

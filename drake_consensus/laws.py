@@ -54,7 +54,7 @@ from ._checks import (
 )
 from .edges import EdgeList
 from .layout import POSE_SIZE
-from .lie import project_to_rotation, se3_inverse
+from .lie import cross, matvec, project_to_rotation, se3_inverse
 from .representations import REPRESENTATIONS, Representation, get_representation
 
 __all__ = [
@@ -168,7 +168,7 @@ class LawSpec:
 
 
 # ----------------------------------------------------------------------------------------------
-# Small batched helpers (no np.cross: explicit components)
+# Small batched helpers
 # ----------------------------------------------------------------------------------------------
 
 
@@ -176,23 +176,9 @@ def _transpose(R):
     return np.swapaxes(R, -1, -2)
 
 
-def _matvec(R, p):
-    """``R @ p`` for batches ``(..., 3, 3)``, ``(..., 3)``."""
-    return (R @ p[..., None])[..., 0]
-
-
 def _tmatvec(R, p):
-    """``R^T @ p``."""
-    return (_transpose(R) @ p[..., None])[..., 0]
-
-
-def _cross(a, b):
-    """``a x b = hat(a) b`` for ``(..., 3)`` batches."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
+    """``R^T @ p`` for batches ``(..., 3, 3)``, ``(..., 3)``."""
+    return matvec(_transpose(R), p)
 
 
 def _vee_skew2(M):
@@ -228,14 +214,14 @@ def _representation_vectors(rep: Representation, R):
 def _from_formation_twist(omega_t, v_t, R_star, T_star):
     """``xi = G*^-1 xi~ G*``: ``omega = R*^T omega~``, ``v = R*^T (omega~ x T* + v~)``."""
     return np.concatenate(
-        [_tmatvec(R_star, omega_t), _tmatvec(R_star, _cross(omega_t, T_star) + v_t)], axis=-1
+        [_tmatvec(R_star, omega_t), _tmatvec(R_star, cross(omega_t, T_star) + v_t)], axis=-1
     )
 
 
 def _to_formation_twist(omega, v, R_star, T_star):
     """``xi~ = G* xi G*^-1``: ``omega~ = R* omega``, ``v~ = R* v - omega~ x T*``."""
-    omega_t = _matvec(R_star, omega)
-    return np.concatenate([omega_t, _matvec(R_star, v) - _cross(omega_t, T_star)], axis=-1)
+    omega_t = matvec(R_star, omega)
+    return np.concatenate([omega_t, matvec(R_star, v) - cross(omega_t, T_star)], axis=-1)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -282,7 +268,7 @@ def _law_twists(
     if G_star is not None:
         # G~ = G G*^-1 = [[R R*^T, T - R R*^T T*], [0, 1]]
         R_c = R_c @ _transpose(Rs)
-        T_c = T_c - _matvec(R_c, Ts)
+        T_c = T_c - matvec(R_c, Ts)
 
     y_c = None
     if kind == "first_absolute":

@@ -16,8 +16,10 @@ import numpy as np
 from ._checks import as_float_array, check_poses, check_rotations, check_trailing_shape
 
 __all__ = [
+    "cross",
     "hat",
     "make_pose",
+    "matvec",
     "project_to_rotation",
     "quaternion_multiply",
     "quaternion_to_rotation",
@@ -236,11 +238,41 @@ def twist_vee(M) -> np.ndarray:
     return np.concatenate([vee(M[..., :3, :3]), M[..., :3, 3]], axis=-1)
 
 
-def _cross(a, b):
-    """cross(a, b) over the last axis (faster than np.cross for small batches)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+def cross(a, b) -> np.ndarray:
+    """The cross product ``a x b = hat(a) b`` over the last axis of ``(..., 3)`` batches.
+
+    Batch shapes broadcast. Component ``k`` is ``a_{k+1} b_{k+2} - a_{k+2} b_{k+1}`` (indices
+    mod 3), evaluated elementwise, so row ``i`` of a batch does not depend on the other rows, bit
+    for bit (and it is faster than ``np.cross`` for small batches). No finiteness check (hot
+    path of the laws and the rigid-body dynamics).
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    check_trailing_shape(a, (3,), "a")
+    check_trailing_shape(b, (3,), "b")
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def matvec(M, x) -> np.ndarray:
+    """Matrix-vector products ``M @ x`` batched over leading axes: ``(..., m, k)``, ``(..., k)``
+    -> ``(..., m)``.
+
+    Batch shapes broadcast (one ``(3, 3)`` matrix times ``(n, 3)`` vectors, or ``(n, 3, 3)``
+    times ``(3,)``). Computed as numpy's ``matmul`` of ``M`` and ``x`` as a column, whose
+    rounding does not depend on the batch size. No finiteness check (hot path).
+    """
+    M = np.asarray(M, dtype=float)
+    x = np.asarray(x, dtype=float)
+    if M.ndim < 2 or x.ndim < 1 or M.shape[-1] != x.shape[-1]:
+        raise ValueError(
+            f"matvec needs M of shape (..., m, k) and x of shape (..., k) with the same k, got "
+            f"M of shape {M.shape} and x of shape {x.shape}"
+        )
+    return (M @ x[..., None])[..., 0]
 
 
 def _left_jacobian_times(omega, v):
@@ -253,7 +285,7 @@ def _left_jacobian_times(omega, v):
     c1 = _one_minus_cos_over_sq(theta)[..., None]
     c2 = _x_minus_sin_over_cube(theta)[..., None]
     wv = np.einsum("...i,...i->...", omega, v)[..., None]
-    return v + c1 * _cross(omega, v) + c2 * (omega * wv - theta2[..., None] * v)
+    return v + c1 * cross(omega, v) + c2 * (omega * wv - theta2[..., None] * v)
 
 
 def se3_exp(xi) -> np.ndarray:
@@ -285,7 +317,7 @@ def se3_log(G, *, check: bool = True) -> np.ndarray:
     h = 0.5 * np.where(small, 1.0, theta)
     c = np.where(small, 1.0 / 12.0 + theta2 / 720.0, (1.0 - h / np.tan(h)) / (4.0 * h * h))
     wT = np.einsum("...i,...i->...", omega, T)[..., None]
-    v = T - 0.5 * _cross(omega, T) + c[..., None] * (omega * wT - theta2[..., None] * T)
+    v = T - 0.5 * cross(omega, T) + c[..., None] * (omega * wT - theta2[..., None] * T)
     return np.concatenate([omega, v], axis=-1)
 
 

@@ -68,6 +68,48 @@ def test_hat_vee_batch_shapes_and_errors():
         lie.vee(np.zeros((3, 4)))
 
 
+def test_cross_is_numpys_cross_and_broadcasts(rng):
+    a, b = rng.standard_normal((2, 4, 5, 3))
+    np.testing.assert_allclose(lie.cross(a, b), np.cross(a, b), rtol=0, atol=1e-15)
+    # hat(a) b, and anti-commutative exactly
+    np.testing.assert_allclose(lie.cross(a, b), lie.matvec(lie.hat(a), b), rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(lie.cross(a, b), -lie.cross(b, a))
+    # one vector against a batch, and row i of a batch is the single product, bit for bit
+    np.testing.assert_array_equal(lie.cross(a[0, 0], b)[2], lie.cross(a[0, 0], b[2]))
+    for i in range(5):
+        np.testing.assert_array_equal(lie.cross(a[1], b[1])[i], lie.cross(a[1, i], b[1, i]))
+    assert lie.cross([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]).tolist() == [0.0, 0.0, 1.0]
+
+
+def test_matvec_is_a_batched_product(rng):
+    M = rng.standard_normal((6, 3, 3))
+    x = rng.standard_normal((6, 3))
+    expected = np.stack([M[i] @ x[i] for i in range(6)])
+    np.testing.assert_array_equal(lie.matvec(M, x), expected)
+    # broadcasting: one matrix for a batch of vectors, a batch of matrices for one vector
+    np.testing.assert_array_equal(lie.matvec(M[0], x)[3], M[0] @ x[3])
+    np.testing.assert_array_equal(lie.matvec(M, x[0])[4], M[4] @ x[0])
+    # rectangular matrices and batch-size independence (row i alone == row i of the batch)
+    A = rng.standard_normal((7, 2, 5))
+    y = rng.standard_normal((7, 5))
+    assert lie.matvec(A, y).shape == (7, 2)
+    for i in range(7):
+        np.testing.assert_array_equal(
+            lie.matvec(A, y)[i], lie.matvec(A[i : i + 1], y[i : i + 1])[0]
+        )
+
+
+def test_cross_and_matvec_errors():
+    with pytest.raises(ValueError, match=r"a must have shape \(\.\.\., 3\), got shape \(4,\)"):
+        lie.cross(np.zeros(4), np.zeros(3))
+    with pytest.raises(ValueError, match=r"b must have shape \(\.\.\., 3\), got shape \(2, 2\)"):
+        lie.cross(np.zeros(3), np.zeros((2, 2)))
+    with pytest.raises(ValueError, match=r"M of shape \(3, 3\) and x of shape \(4,\)"):
+        lie.matvec(np.eye(3), np.zeros(4))
+    with pytest.raises(ValueError, match=r"M of shape \(3,\)"):
+        lie.matvec(np.zeros(3), np.zeros(3))
+
+
 # -- exp / log on SO(3) -----------------------------------------------------------------------
 
 

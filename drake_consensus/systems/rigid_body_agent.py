@@ -6,8 +6,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from .._checks import as_float_array, check_nonnegative, check_poses, check_shape
-from ..dynamic_laws import _cross, check_inertia, check_masses
-from ..lie import make_pose, rotation_to_quaternion
+from ..dynamic_laws import check_inertia, check_masses
+from ..lie import cross, make_pose, rotation_to_quaternion
 from .kinematic_agent import kinematic_state_derivative, poses_from_kinematic_state
 
 __all__ = ["RigidBodyAgent"]
@@ -139,8 +139,8 @@ class RigidBodyAgent(LeafSystem):
         omega, v = xi[:3], xi[3:]
         x_dot = np.empty(13)
         x_dot[_KINEMATIC] = kinematic  # dq/dt, dT/dt
-        x_dot[4:7] = self._J_inv @ (tau_f[:3] - _cross(omega, self._J @ omega))
-        x_dot[10:13] = tau_f[3:] / self._m - _cross(omega, v)
+        x_dot[4:7] = self._J_inv @ (tau_f[:3] - cross(omega, self._J @ omega))
+        x_dot[10:13] = tau_f[3:] / self._m - cross(omega, v)
         derivatives.get_mutable_vector().SetFromVector(x_dot)
 
 
