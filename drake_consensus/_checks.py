@@ -161,6 +161,18 @@ def check_count(value, name: str, *, minimum: int = 1, upper: int | None = None)
     return int(k)
 
 
+def check_instance(value, cls: type, name: str):
+    """``value`` if it is an instance of ``cls``, else a ValueError naming the type expected.
+
+    The type is named as ``module.Class`` with the last part of its module
+    (``laws.LawSpec``), as users import it.
+    """
+    if not isinstance(value, cls):
+        expected = f"{cls.__module__.rpartition('.')[2]}.{cls.__qualname__}"
+        raise ValueError(f"{name} must be a {expected}, got {type(value).__name__}: {value!r}")
+    return value
+
+
 def check_positive(value, name: str) -> float:
     """A finite, strictly positive float."""
     try:

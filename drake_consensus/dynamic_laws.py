@@ -79,6 +79,8 @@ Per-agent computations (logarithms, Jacobians, formation maps) touch only the ag
 in the edge list, so a controller that passes its own row costs O(deg_i).
 """
 
+# No ``from __future__ import annotations``: pydrake's yaml_load_typed reads the dataclass field
+# types of DynamicLawSpec and does not resolve string annotations.
 import dataclasses
 
 import numpy as np
@@ -154,20 +156,45 @@ class DynamicLawSpec:
     rotation_gain: float = 3.0
     translation_gain: float = 3.0
 
-    def validate(self) -> "DynamicLawSpec":
-        """Raise ``ValueError`` on an unknown law or representation or a non-positive gain."""
-        check_choice(self.rotation, ROTATION_LAWS, "law.rotation")
-        check_choice(self.translation, TRANSLATION_LAWS, "law.translation")
-        check_choice(self.representation, REPRESENTATIONS, "law.representation")
-        check_positive(self.rotation_gain, "law.rotation_gain")
-        check_positive(self.translation_gain, "law.translation_gain")
+    def validate(self, path: str = "DynamicLawSpec") -> "DynamicLawSpec":
+        """Raise ValueError on an unknown law or representation or a non-positive gain; return
+        ``self``.
+
+        Messages start with the field's key path ``f"{path}.{field}"`` (a scenario passes
+        ``path="dynamic.law"``).
+        """
+        check_choice(self.rotation, ROTATION_LAWS, f"{path}.rotation")
+        check_choice(self.translation, TRANSLATION_LAWS, f"{path}.translation")
+        get_representation(self.representation, key=f"{path}.representation")
+        check_positive(self.rotation_gain, f"{path}.rotation_gain")
+        check_positive(self.translation_gain, f"{path}.translation_gain")
         return self
 
+    def describe(self) -> str:
+        """A short label: ``"laws (19)+(20), sin, k = 3"``.
 
-# yaml_load_typed needs real types in dataclasses.fields(...).type, not postponed strings.
-for _field in dataclasses.fields(DynamicLawSpec):
-    _field.type = {"str": str, "float": float}.get(_field.type, _field.type)
-del _field
+        (18) has no gain; the gains ``k_i`` of (19) and (20) are shown once when every law has
+        the same one, else per law (``"laws (18)+(20), k = 3 in (20)"``).
+        """
+        parts, gains = [], []
+        if self.rotation == "absolute":
+            parts.append("(18)")
+        elif self.rotation == "relative":
+            parts.append("(19)")
+            gains.append(("(19)", self.rotation_gain))
+        if self.translation == "force":
+            parts.append("(20)")
+            gains.append(("(20)", self.translation_gain))
+        if not parts:
+            return "no torque or force"
+        text = ("laws " if len(parts) > 1 else "law ") + "+".join(parts)
+        if self.rotation == "relative":
+            text += f", {self.representation}"
+        if gains and len(gains) == len(parts) and len({k for _, k in gains}) == 1:
+            text += f", k = {gains[0][1]:g}"
+        elif gains:
+            text += ", " + ", ".join(f"k = {k:g} in {equation}" for equation, k in gains)
+        return text
 
 
 # -- validation -------------------------------------------------------------------------------
@@ -180,7 +207,8 @@ def check_inertia(inertia, num_agents: int, name: str = "inertia") -> np.ndarray
     origin, which is the centre of mass).
     """
     J = as_float_array(inertia, name)
-    if J.shape == (3, 3):
+    shared = J.shape == (3, 3)  # one matrix for all agents: messages name it without an index
+    if shared:
         J = np.broadcast_to(J, (num_agents, 3, 3))
     if J.shape != (num_agents, 3, 3):
         raise ValueError(
@@ -193,7 +221,8 @@ def check_inertia(inertia, num_agents: int, name: str = "inertia") -> np.ndarray
     if bad.size:
         i = int(bad[0])
         raise ValueError(
-            f"{name}[{i}] must be a symmetric matrix, got max |J - J^T| = {asymmetry[i]:.3g}: "
+            f"{name if shared else f'{name}[{i}]'} must be a symmetric matrix, got max "
+            f"|J - J^T| = {asymmetry[i]:.3g}: "
             f"{J[i].tolist()}"
         )
     eig = np.linalg.eigvalsh(0.5 * (J + np.swapaxes(J, -1, -2)))
@@ -201,7 +230,8 @@ def check_inertia(inertia, num_agents: int, name: str = "inertia") -> np.ndarray
     if bad.size:
         i = int(bad[0])
         raise ValueError(
-            f"{name}[{i}] must be positive definite, got eigenvalues {eig[i].tolist()}"
+            f"{name if shared else f'{name}[{i}]'} must be positive definite, got eigenvalues "
+            f"{eig[i].tolist()}"
         )
     return np.ascontiguousarray(J)
 
@@ -218,7 +248,8 @@ def check_gains(gain, num_agents: int, name: str = "gain") -> np.ndarray:
 
 def _check_positive_per_agent(value, num_agents, name):
     m = as_float_array(value, name)
-    if m.ndim == 0:
+    shared = m.ndim == 0  # one value for all agents: messages name it without an index
+    if shared:
         m = np.full(num_agents, float(m))
     if m.shape != (num_agents,):
         raise ValueError(
@@ -228,7 +259,9 @@ def _check_positive_per_agent(value, num_agents, name):
     bad = np.flatnonzero(m <= 0)
     if bad.size:
         i = int(bad[0])
-        raise ValueError(f"{name}[{i}] must be positive, got {float(m[i])!r}")
+        raise ValueError(
+            f"{name if shared else f'{name}[{i}]'} must be positive, got {float(m[i])!r}"
+        )
     return m
 
 
@@ -623,7 +656,7 @@ def dynamic_wrench(
     in formation mode the force law then uses the torque-free angular acceleration.
     """
     if check:
-        spec = dataclasses.replace(spec).validate()
+        spec = dataclasses.replace(spec).validate(path="spec")
         G = _agent_poses(G)
         n = G.shape[0]
         omega = _vectors(omega, n, "omega")

@@ -2,7 +2,9 @@
 
 An edge ``e`` is the pair ``(receivers[e], senders[e]) = (i, j)`` with weight ``a_ij > 0``:
 agent i uses information from agent j (docs/conventions.md). Edges are sorted by receiver
-(CSR order), so per-receiver sums are ``np.add.reduceat`` over contiguous slices.
+(CSR order), so per-receiver sums are ``np.add.reduceat`` over contiguous slices;
+:meth:`EdgeList.neighbourhood` restricts a list to the edges into one agent (what a per-agent
+controller evaluates).
 
 An EdgeList is immutable (it holds read-only copies of its arrays): everything derived from it
 that the laws need on every evaluation (the agent set, the receivers' and senders' positions in
@@ -19,7 +21,7 @@ import functools
 
 import numpy as np
 
-from ._checks import as_float_array
+from ._checks import as_float_array, check_count
 
 __all__ = ["EdgeList"]
 
@@ -96,8 +98,9 @@ class EdgeList:
         row_starts = self.row_starts
         nonempty = row_starts[1:] > row_starts[:-1]
         every_row = bool(self.receivers.size > 0 and nonempty.all())
-        starts = row_starts[:-1] if every_row else row_starts[:-1][nonempty]
-        object.__setattr__(self, "_reduction", (nonempty, starts, every_row))
+        rows = np.flatnonzero(nonempty)  # the receivers, sorted
+        starts = row_starts[:-1] if every_row else row_starts[rows]
+        object.__setattr__(self, "_reduction", (rows, starts, every_row))
 
     @classmethod
     def from_adjacency(cls, A, receivers=None, *, check: bool = True) -> EdgeList:
@@ -138,27 +141,28 @@ class EdgeList:
     def sum_by_receiver(self, values: np.ndarray) -> np.ndarray:
         """``out[i] = sum of values[e] over the edges e with receivers[e] == i``.
 
-        ``values (m, ...)`` -> ``(n, ...)``; rows of agents without edges are zero.
+        ``values (m, ...)`` -> ``(n, ...)``; rows of agents without edges are zero. Each row is
+        summed in edge order (``np.add.reduceat`` over the receiver's slice), so a receiver's
+        row does not depend on the other receivers' edges, bit for bit. The fast path of the
+        laws: only the leading axis is checked (O(1)), not the values.
         """
-        return self._sum_by_receiver(self._check_values(values))
+        values = self._check_values(values)
+        rows, starts, every_row = self._reduction
+        if every_row:  # every agent receives an edge (always, with the self-loops)
+            return np.add.reduceat(values, starts, axis=0)
+        out = np.zeros((self.num_agents, *values.shape[1:]), dtype=values.dtype)
+        if self.num_edges:
+            out[rows] = np.add.reduceat(values, starts, axis=0)
+        return out
 
     def weighted_sum(self, values: np.ndarray) -> np.ndarray:
         """``out[i] = sum_j a_ij values[e]`` for per-edge ``values (m, ...)``."""
         values = self._check_values(values)
         w = self.weights.reshape((-1,) + (1,) * (values.ndim - 1))
-        return self._sum_by_receiver(w * values)
-
-    def _sum_by_receiver(self, values: np.ndarray) -> np.ndarray:
-        """:meth:`sum_by_receiver` of checked ``values (m, ...)`` (the laws' fast path)."""
-        nonempty, starts, every_row = self._reduction
-        if every_row:  # every agent receives an edge (always, with the self-loops)
-            return np.add.reduceat(values, starts, axis=0)
-        out = np.zeros((self.num_agents, *values.shape[1:]), dtype=values.dtype)
-        if self.num_edges:
-            out[nonempty] = np.add.reduceat(values, starts, axis=0)
-        return out
+        return self.sum_by_receiver(w * values)
 
     def _check_values(self, values) -> np.ndarray:
+        """``values`` as an array with one entry per edge on its leading axis (O(1) check)."""
         values = np.asarray(values)
         if values.ndim == 0 or values.shape[0] != self.num_edges:
             raise ValueError(
@@ -166,6 +170,40 @@ class EdgeList:
                 f"edges), got shape {values.shape}"
             )
         return values
+
+    def neighbourhood(self, i) -> EdgeList:
+        """The edges into agent ``i`` only: ``(i, j)`` for ``j in N_i``, in the same numbering.
+
+        An EdgeList of the same ``num_agents`` n whose only receiver is ``i`` (row i of the
+        adjacency), in the same edge order, so a law evaluated over it gives row ``i`` of the
+        law over all edges, bit for bit, and touches only ``i`` and its senders (O(deg_i)).
+        ``i`` is an agent index in ``[0, n)``.
+        """
+        n = self.num_agents
+        i = check_count(i, "i", minimum=0, upper=n)
+        start, stop = int(self.row_starts[i]), int(self.row_starts[i + 1])
+        row_starts = np.zeros(n + 1, dtype=int)
+        row_starts[i + 1 :] = stop - start
+        return EdgeList(
+            n,
+            self.receivers[start:stop],
+            self.senders[start:stop],
+            self.weights[start:stop],
+            row_starts,
+        )
+
+    def compacted(self) -> EdgeList:
+        """These edges renumbered into :meth:`agents`: agent ``k`` of the result is
+        ``agents()[k]``.
+
+        An EdgeList of ``len(agents())`` agents, every one of which appears in an edge, with the
+        edges in the same order: data of the agents in the list only, ``X[agents()]``, can be
+        passed to a computation that needs every row (the per-agent controllers of the dynamic
+        level use it so that their cost is O(deg_i)).
+        """
+        r, s = self.positions
+        k = int(self._agents.size)
+        return EdgeList(k, r, s, self.weights, np.searchsorted(r, np.arange(k + 1)))
 
     def degrees(self) -> np.ndarray:
         """Row sums ``d_i = sum_j a_ij`` ``(n,)`` (the D of the Laplacian D - A)."""

@@ -62,6 +62,7 @@ __all__ = [
     "ROTATION_LAWS",
     "TRANSLATION_LAWS",
     "LawSpec",
+    "check_formation",
     "evaluate_law",
     "evaluate_law_packed",
     "feedback_linearized_rotation_law",
@@ -130,17 +131,18 @@ class LawSpec:
     rotation_gain: float = 1.0
     translation_gain: float = 1.0
 
-    def validate(self) -> "LawSpec":
-        """Raise ValueError naming the first bad field; return ``self``."""
-        check_choice(self.kind, LAW_KINDS, "LawSpec.kind")
-        check_choice(self.rotation, ROTATION_LAWS, "LawSpec.rotation")
-        check_choice(self.translation, TRANSLATION_LAWS, "LawSpec.translation")
-        try:
-            get_representation(self.representation)
-        except ValueError as error:
-            raise ValueError(f"LawSpec.representation: {error}") from None
-        check_positive(self.rotation_gain, "LawSpec.rotation_gain")
-        check_positive(self.translation_gain, "LawSpec.translation_gain")
+    def validate(self, path: str = "LawSpec") -> "LawSpec":
+        """Raise ValueError naming the first bad field; return ``self``.
+
+        Messages start with the field's key path ``f"{path}.{field}"`` (a scenario passes
+        ``path="law"``).
+        """
+        check_choice(self.kind, LAW_KINDS, f"{path}.kind")
+        check_choice(self.rotation, ROTATION_LAWS, f"{path}.rotation")
+        check_choice(self.translation, TRANSLATION_LAWS, f"{path}.translation")
+        get_representation(self.representation, key=f"{path}.representation")
+        check_positive(self.rotation_gain, f"{path}.rotation_gain")
+        check_positive(self.translation_gain, f"{path}.translation_gain")
         return self
 
     def describe(self) -> str:
@@ -308,7 +310,7 @@ def _law_twists(
         check_choice(kind, LAW_KINDS, "LawSpec.kind")
 
     values *= edges.weights[:, None]
-    xi = edges._sum_by_receiver(values)
+    xi = edges.sum_by_receiver(values)
 
     receivers = None
     if rotation == "feedback_linearized" and kind == "second":
@@ -531,6 +533,24 @@ def translation_law_relative(G, A, *, check: bool = True) -> np.ndarray:
 # ----------------------------------------------------------------------------------------------
 # Formation maps
 # ----------------------------------------------------------------------------------------------
+
+
+def check_formation(formation, num_agents: int, name: str = "formation") -> np.ndarray | None:
+    """The desired poses ``G_i* (n, 4, 4)`` in SE(3) as a read-only copy (None stays None).
+
+    What every controller with a ``formation`` argument keeps (kinematic and dynamic level).
+    """
+    if formation is None:
+        return None
+    G_star = check_poses(formation, name)
+    if G_star.shape != (num_agents, 4, 4):
+        raise ValueError(
+            f"{name} must have shape (num_agents, 4, 4) = ({num_agents}, 4, 4) (one desired "
+            f"pose per agent), got shape {G_star.shape}"
+        )
+    G_star = G_star.copy()
+    G_star.setflags(write=False)
+    return G_star
 
 
 def _pose_pair(G, G_star, name: str, check: bool):

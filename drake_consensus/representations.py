@@ -309,13 +309,18 @@ def _make() -> dict[str, Representation]:
 REPRESENTATIONS: dict[str, Representation] = _make()
 
 
-def get_representation(name) -> Representation:
-    """``REPRESENTATIONS[name]`` (``name`` itself if it is a Representation), else ValueError."""
+def get_representation(name, *, key: str | None = None) -> Representation:
+    """``REPRESENTATIONS[name]`` (``name`` itself if it is a Representation), else ValueError.
+
+    ``key`` (e.g. ``"law.representation"``) prefixes the message with the key path of the
+    setting that holds ``name``.
+    """
     if isinstance(name, Representation):
         return name
     try:
         return REPRESENTATIONS[name]
     except (KeyError, TypeError):
+        where = "" if key is None else f"{key}: "
         raise ValueError(
-            f"unknown representation {name!r}; expected one of {sorted(REPRESENTATIONS)}"
+            f"{where}unknown representation {name!r}; expected one of {sorted(REPRESENTATIONS)}"
         ) from None

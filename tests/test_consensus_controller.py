@@ -229,18 +229,19 @@ def test_law_and_formation_are_copied():
 
 def test_bad_arguments():
     spec = laws.LawSpec()
-    with pytest.raises(
-        ValueError, match=r"agent_index must be in 0\.\.4 \(num_agents = 5\), got 5"
-    ):
-        ConsensusController(agent_index=5, num_agents=5, law=spec)
-    with pytest.raises(ValueError, match="agent_index must be in"):
-        ConsensusController(agent_index=-1, num_agents=5, law=spec)
-    with pytest.raises(ValueError, match="agent_index must be an integer"):
-        ConsensusController(agent_index=1.5, num_agents=5, law=spec)
-    with pytest.raises(ValueError, match="agent_index must be an integer"):
-        ConsensusController(agent_index=True, num_agents=5, law=spec)
-    with pytest.raises(ValueError, match="num_agents must be an integer >= 1"):
-        ConsensusController(agent_index=0, num_agents=0, law=spec)
+    for bad in (5, -1, 1.5, True, "0"):
+        with pytest.raises(
+            ValueError, match=rf"agent_index must be an integer in \[0, 5\), got {bad!r}"
+        ):
+            ConsensusController(agent_index=bad, num_agents=5, law=spec)
+    for bad in (0, 2.0, None):
+        with pytest.raises(ValueError, match=rf"num_agents must be an integer >= 1, got {bad!r}"):
+            ConsensusController(agent_index=0, num_agents=bad, law=spec)
+    # numpy integers are counts too
+    assert (
+        ConsensusController(agent_index=np.int64(4), num_agents=np.int32(5), law=spec).agent_index
+        == 4
+    )
     with pytest.raises(ValueError, match=r"law must be a laws\.LawSpec"):
         ConsensusController(agent_index=0, num_agents=5, law="first_absolute")
     with pytest.raises(ValueError, match=r"LawSpec\.kind"):
@@ -251,7 +252,11 @@ def test_bad_arguments():
         ConsensusController(
             agent_index=0, num_agents=5, law=laws.LawSpec(kind="second", representation="euler")
         )
-    with pytest.raises(ValueError, match=r"formation must have one entry per agent"):
+    with pytest.raises(
+        ValueError,
+        match=r"formation must have shape \(num_agents, 4, 4\) = \(5, 4, 4\) .* got "
+        r"shape \(4, 4, 4\)",
+    ):
         ConsensusController(
             agent_index=0, num_agents=5, law=spec, formation=np.stack([np.eye(4)] * 4)
         )

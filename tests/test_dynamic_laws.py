@@ -405,14 +405,34 @@ def test_spec_loads_from_yaml_and_validates():
     assert yaml_load_typed(schema=dl.DynamicLawSpec, data=yaml_dump_typed(spec)) == spec
     spec.validate()
     for field, value, match in [
-        ("rotation", "second", "law.rotation must be one of"),
-        ("translation", "absolute", "law.translation must be one of"),
-        ("representation", "euler", "law.representation must be one of"),
-        ("rotation_gain", 0.0, "law.rotation_gain must be a finite positive"),
-        ("translation_gain", -1.0, "law.translation_gain must be a finite positive"),
+        ("rotation", "second", r"rotation must be one of \['absolute', 'none', 'relative'\]"),
+        ("translation", "absolute", "translation must be one of"),
+        ("representation", "euler", r"representation: unknown representation 'euler'; expected"),
+        ("rotation_gain", 0.0, "rotation_gain must be a finite positive"),
+        ("translation_gain", -1.0, "translation_gain must be a finite positive"),
     ]:
-        with pytest.raises(ValueError, match=match):
-            dataclasses.replace(spec, **{field: value}).validate()
+        bad = dataclasses.replace(spec, **{field: value})
+        with pytest.raises(ValueError, match=rf"^DynamicLawSpec\.{match}"):
+            bad.validate()
+        # the message starts with the key path the caller gives (a scenario's "dynamic.law")
+        with pytest.raises(ValueError, match=rf"^dynamic\.law\.{match}"):
+            bad.validate(path="dynamic.law")
+
+
+def test_spec_describe():
+    assert dl.DynamicLawSpec("absolute", "force").describe() == "laws (18)+(20), k = 3 in (20)"
+    assert dl.DynamicLawSpec("relative", "force").describe() == "laws (19)+(20), sin, k = 3"
+    assert (
+        dl.DynamicLawSpec("relative", "none", "axis_angle", 2.0).describe()
+        == "law (19), axis_angle, k = 2"
+    )
+    spec = dl.DynamicLawSpec("relative", "force", "sin", 2.0, 5.0)
+    assert spec.describe() == "laws (19)+(20), sin, k = 2 in (19), k = 5 in (20)"
+    assert dl.DynamicLawSpec("absolute", "none").describe() == "law (18)"
+    assert dl.DynamicLawSpec("none", "force", translation_gain=0.5).describe() == (
+        "law (20), k = 0.5"
+    )
+    assert dl.DynamicLawSpec("none", "none").describe() == "no torque or force"
 
 
 # -- bad input --------------------------------------------------------------------------------
@@ -450,5 +470,5 @@ def test_bad_inertia_mass_and_shapes_raise():
         dl.torque_law_absolute(1.1 * G[:, :3, :3], omega, A, J)
     with pytest.raises(ValueError, match="edge list is for 4 agents"):
         dl.omega_bar(G, omega, EdgeList.from_adjacency(np.eye(4)))
-    with pytest.raises(ValueError, match=r"law\.rotation must be one of"):
+    with pytest.raises(ValueError, match=r"spec\.rotation must be one of"):
         dl.dynamic_wrench(dl.DynamicLawSpec(rotation="second"), G, omega, v, A, J, m)

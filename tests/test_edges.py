@@ -178,3 +178,61 @@ def test_arrays_are_read_only(rng):
     hand = EdgeList(2, np.array([0, 1]), np.array([1, 0]), weights, np.array([0, 1, 2]))
     weights[0] = 3.0  # the caller's array stays writeable, the EdgeList holds its own copy
     assert hand.weights[0] == 1.0 and not hand.weights.flags.writeable
+
+
+@pytest.mark.parametrize("n", [1, 4, 9])
+def test_neighbourhood_is_row_i(n, rng):
+    A = _random_adjacency(rng, n, empty_rows=[n - 1] if n > 1 else [])
+    edges = EdgeList.from_adjacency(A)
+    values = rng.standard_normal((edges.num_edges, 3))
+    full = edges.sum_by_receiver(values)
+    for i in range(n):
+        hood = edges.neighbourhood(i)
+        assert hood.num_agents == n
+        expected = np.zeros_like(A)
+        expected[i] = A[i]
+        np.testing.assert_array_equal(hood.to_adjacency(), expected)
+        # the same as restricting the dense matrix, array for array
+        direct = EdgeList.from_adjacency(A, receivers=[i])
+        for field in ("receivers", "senders", "weights", "row_starts"):
+            np.testing.assert_array_equal(getattr(hood, field), getattr(direct, field))
+        # the receiver's sum over its own edges is row i of the full sum, bit for bit
+        sl = slice(edges.row_starts[i], edges.row_starts[i + 1])
+        row = hood.sum_by_receiver(values[sl])
+        np.testing.assert_array_equal(row[i], full[i])
+        assert not np.any(np.delete(row, i, axis=0))
+        np.testing.assert_array_equal(
+            hood.agents(), np.union1d([i] if A[i].any() else [], np.flatnonzero(A[i]))
+        )
+
+
+def test_neighbourhood_rejects_bad_agents(rng):
+    edges = EdgeList.from_adjacency(_random_adjacency(rng, 4))
+    for bad in (4, -1, 1.0, True, "0", None):
+        with pytest.raises(ValueError, match=rf"i must be an integer in \[0, 4\), got {bad!r}"):
+            edges.neighbourhood(bad)
+    assert (
+        edges.neighbourhood(np.int64(3)).receivers.tolist()
+        == [3] * edges.neighbourhood(3).num_edges
+    )
+
+
+@pytest.mark.parametrize("receivers", [None, [2], [0, 6], []])
+def test_compacted_renumbers_into_the_agent_set(receivers, rng):
+    n = 8
+    A = _random_adjacency(rng, n, density=0.3)
+    edges = EdgeList.from_adjacency(A, receivers)
+    agents = edges.agents()
+    local = edges.compacted()
+    assert local.num_agents == agents.size and local.covers_all_agents
+    np.testing.assert_array_equal(agents[local.receivers], edges.receivers)
+    np.testing.assert_array_equal(agents[local.senders], edges.senders)
+    np.testing.assert_array_equal(local.weights, edges.weights)
+    # the compacted sub-matrix, and sums of the agents' data agree with the full numbering
+    np.testing.assert_array_equal(
+        local.to_adjacency(), edges.to_adjacency()[np.ix_(agents, agents)]
+    )
+    X = rng.standard_normal((n, 3))
+    np.testing.assert_array_equal(
+        local.weighted_sum(X[agents][local.senders]), edges.weighted_sum(X[edges.senders])[agents]
+    )

@@ -597,8 +597,11 @@ def test_lawspec_loads_from_yaml():
     ],
 )
 def test_lawspec_validate_rejects(fields, match):
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(ValueError, match=f"^{match}"):
         LawSpec(**fields).validate()
+    # with a key path, the message names it instead of the class
+    with pytest.raises(ValueError, match="^law" + match.removeprefix("LawSpec")):
+        LawSpec(**fields).validate(path="law")
 
 
 @pytest.mark.parametrize(

@@ -103,16 +103,61 @@ def test_bad_input_raises():
     )
     cases = [
         (dict(agent_index=3), r"agent_index must be an integer in \[0, 3\), got 3"),
-        (dict(num_agents=0), "num_agents must be a positive integer"),
-        (dict(law="absolute"), "law must be a DynamicLawSpec"),
-        (dict(law=DynamicLawSpec(rotation_gain=0.0)), "law.rotation_gain must be"),
+        (dict(agent_index=1.0), r"agent_index must be an integer in \[0, 3\), got 1.0"),
+        (dict(agent_index=True), r"agent_index must be an integer in \[0, 3\), got True"),
+        (dict(num_agents=0), "num_agents must be an integer >= 1, got 0"),
+        (dict(law="absolute"), r"law must be a dynamic_laws\.DynamicLawSpec, got str"),
+        (dict(law=DynamicLawSpec(rotation_gain=0.0)), r"DynamicLawSpec\.rotation_gain must be"),
         (dict(inertia=-np.eye(3)), "must be positive definite"),
         (dict(inertia=np.eye(4)), r"inertia must have shape \(3, 3\) or \(3, 3, 3\)"),
         (dict(mass=0.0), "must be positive, got 0.0"),
         (dict(adjacency=np.ones((4, 4))), r"must have shape \(3, 3\) for 3 agents"),
         (dict(adjacency=np.ones((3, 3)) - np.eye(3)), "self-loops"),
-        (dict(formation=np.tile(np.eye(4), (2, 1, 1))), r"formation must have shape \(3, 4, 4\)"),
+        (
+            dict(formation=np.tile(np.eye(4), (2, 1, 1))),
+            r"formation must have shape \(num_agents, 4, 4\) = \(3, 4, 4\)",
+        ),
     ]
     for change, match in cases:
         with pytest.raises(ValueError, match=match):
             TorqueForceController(**{**ok, **change})
+
+
+def test_port_accessors_and_documented_ports():
+    A, _, _, J, m, _, _ = _data(n=4)
+    dut = TorqueForceController(
+        agent_index=2, num_agents=4, law=DynamicLawSpec(), inertia=J, mass=m, adjacency=A
+    )
+    assert dut.get_poses_input_port().get_name() == "poses"
+    assert dut.get_poses_input_port().size() == 12 * 4
+    assert dut.get_velocities_input_port().get_name() == "velocities"
+    assert dut.get_velocities_input_port().size() == 6 * 4
+    assert dut.get_wrench_output_port().get_name() == "wrench"
+    assert dut.get_wrench_output_port().size() == 6
+    assert dut.agent_index == 2 and dut.num_agents == 4 and dut.law == DynamicLawSpec()
+    np.testing.assert_array_equal(dut.neighbours, np.flatnonzero(A[2]))
+    # the ports the docstring's pydrake_system block lists are the declared ones, in order
+    block = TorqueForceController.__doc__.split(".. pydrake_system::")[1].split("\n\n")[1]
+    documented = [line.strip()[2:] for line in block.splitlines() if line.strip().startswith("- ")]
+    declared = [dut.get_input_port(k).get_name() for k in range(dut.num_input_ports())]
+    declared += [dut.get_output_port(k).get_name() for k in range(dut.num_output_ports())]
+    assert documented == declared
+
+
+def test_reads_only_the_neighbours():
+    A, G, xi, J, m, G_star, _ = _data(n=5, seed=3)
+    A = np.eye(5)
+    A[1, [0, 3]] = [0.5, 2.0]  # agent 1 listens to 0 and 3 only
+    law = DynamicLawSpec(rotation="relative")
+    expected = dynamic_wrench(law, G, xi[:, :3], xi[:, 3:], A, J, m, G_star)[1]
+    dut = TorqueForceController(
+        agent_index=1, num_agents=5, law=law, inertia=J, mass=m, adjacency=A, formation=G_star
+    )
+    bus = pack_poses(G).reshape(5, 12)
+    bus[[2, 4]] = np.nan  # non-neighbours: never read
+    velocities = xi.copy()
+    velocities[[2, 4]] = np.nan
+    context = dut.CreateDefaultContext()
+    dut.get_poses_input_port().FixValue(context, bus.ravel())
+    dut.get_velocities_input_port().FixValue(context, velocities.ravel())
+    np.testing.assert_array_equal(dut.get_wrench_output_port().Eval(context), expected)

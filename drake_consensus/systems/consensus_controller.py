@@ -3,44 +3,17 @@
 from __future__ import annotations
 
 import dataclasses
-import operator
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from .. import laws
-from .._checks import check_agents, check_poses, check_weights
+from .._checks import check_count, check_instance, check_weights
 from ..edges import EdgeList
-from ..layout import POSE_SIZE, unpack_adjacency
+from ..layout import POSE_SIZE, TWIST_SIZE, unpack_adjacency
 
 __all__ = ["ConsensusController"]
-
-
-def _check_index(value, name: str) -> int:
-    """An integer that is not a bool."""
-    if isinstance(value, bool | np.bool_):
-        raise ValueError(f"{name} must be an integer, got {value!r}")
-    try:
-        return int(operator.index(value))
-    except TypeError as error:
-        raise ValueError(f"{name} must be an integer, got {value!r}") from error
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class _Neighbourhood:
-    """Row i of the adjacency in local numbering: the data the law needs, O(deg_i).
-
-    ``agents`` are the global indices the law reads (agent i first, then its other senders in
-    increasing order), ``edges`` the edges of row i renumbered into ``0..len(agents)-1``,
-    ``receiver`` the local index of agent i and ``G_star`` the desired poses of ``agents``
-    (or None).
-    """
-
-    agents: np.ndarray
-    edges: EdgeList
-    receiver: int
-    G_star: np.ndarray | None
 
 
 class ConsensusController(LeafSystem):
@@ -61,9 +34,10 @@ class ConsensusController(LeafSystem):
     - ``adjacency`` (n * n): the current graph ``A(t).ravel()`` (rows are receivers,
       ``a_ij > 0`` iff i uses information from j), e.g. from :class:`SwitchingTopology`.
     - ``twist`` (6): ``xi_i = [omega_i; v_i]`` in the body frame F_i, i.e. row i of
-      ``laws.evaluate_law(law, G, edges_i, G_star)`` where ``edges_i`` are the edges
-      ``(i, j)`` of row i of ``A``: the law (9), (10) or (11)-(14) selected by ``law``
-      (see :class:`drake_consensus.laws.LawSpec`). It depends directly on both inputs.
+      ``laws.evaluate_law(law, G, edges.neighbourhood(i), G_star)``, the law over the edges
+      ``(i, j)`` of row i of ``A`` (:meth:`~drake_consensus.edges.EdgeList.neighbourhood`):
+      the law (9), (10), (11)-(14) or a custom law selected by ``law`` (see
+      :class:`drake_consensus.laws.LawSpec`). It depends directly on both inputs.
 
     With ``formation = G_star (n, 4, 4)`` (the desired poses G_i*) the law is applied to the
     formation coordinates ``G~_j = G_j G_j*^-1`` and its twist mapped back, so the agents
@@ -71,8 +45,8 @@ class ConsensusController(LeafSystem):
 
     Cost: the edge list of row i is derived in a cache entry whose only prerequisite is the
     ``adjacency`` input, so it is re-derived only when the graph changes (at switching events
-    of a :class:`SwitchingTopology`); each evaluation of ``twist`` then unpacks only the poses
-    of agent i and its neighbours, O(deg_i). Feed ``adjacency`` from a
+    of a :class:`SwitchingTopology`); each evaluation of ``twist`` then reads only the poses
+    of agent i and its neighbours from the bus, O(deg_i). Feed ``adjacency`` from a
     :class:`SwitchingTopology` (also for a fixed graph: ``SwitchingTopology.Fixed(A)``): Drake's
     ``ConstantVectorSource`` declares its output with the default prerequisites (time, state,
     ...), so its value counts as changed at every step and the edge list would be re-derived
@@ -94,36 +68,17 @@ class ConsensusController(LeafSystem):
         formation=None,
     ):
         super().__init__()
-        n = _check_index(num_agents, "num_agents")
-        if n < 1:
-            raise ValueError(f"num_agents must be an integer >= 1, got {num_agents!r}")
-        i = _check_index(agent_index, "agent_index")
-        if not 0 <= i < n:
-            raise ValueError(
-                f"agent_index must be in 0..{n - 1} (num_agents = {n}), got {agent_index!r}"
-            )
-        if not isinstance(law, laws.LawSpec):
-            raise ValueError(f"law must be a laws.LawSpec, got {type(law).__name__}: {law!r}")
-        self._law = dataclasses.replace(law).validate()
-        if formation is None:
-            self._G_star = None
-        else:
-            G_star = check_poses(formation, "formation")
-            if G_star.ndim != 3:
-                raise ValueError(
-                    f"formation must have shape (num_agents, 4, 4) = ({n}, 4, 4), "
-                    f"got shape {G_star.shape}"
-                )
-            check_agents(G_star, n, "formation")
-            self._G_star = G_star.copy()
-            self._G_star.setflags(write=False)
+        n = check_count(num_agents, "num_agents")
+        i = check_count(agent_index, "agent_index", minimum=0, upper=n)
+        self._law = dataclasses.replace(check_instance(law, laws.LawSpec, "law")).validate()
+        self._G_star = laws.check_formation(formation, n)
         self._n = n
         self._i = i
 
         self._poses_port = self.DeclareVectorInputPort(name="poses", size=POSE_SIZE * n)
         self._adjacency_port = self.DeclareVectorInputPort(name="adjacency", size=n * n)
         self._neighbourhood = self.DeclareCacheEntry(
-            description=f"edges of row {i} of the adjacency",
+            description=f"edges into agent {i} (row {i} of the adjacency)",
             value_producer=ValueProducer(
                 allocate=lambda: AbstractValue.Make(self._derive_neighbourhood(np.eye(n))),
                 calc=self._CalcNeighbourhood,
@@ -132,7 +87,7 @@ class ConsensusController(LeafSystem):
         )
         self._twist_port = self.DeclareVectorOutputPort(
             name="twist",
-            size=6,
+            size=TWIST_SIZE,
             calc=self._CalcTwist,
             prerequisites_of_calc={self._poses_port.ticket(), self._neighbourhood.ticket()},
         )
@@ -169,25 +124,8 @@ class ConsensusController(LeafSystem):
         """The ``twist`` output port (6)."""
         return self._twist_port
 
-    def _derive_neighbourhood(self, A: np.ndarray) -> _Neighbourhood:
-        i = self._i
-        row = EdgeList.from_adjacency(A, receivers=[i])
-        senders = row.senders
-        # Local numbering: agent i, then the senders other than i (sorted).
-        others = senders[senders != i]
-        agents = np.concatenate([[i], others]).astype(int)
-        local = np.empty(self._n, dtype=int)
-        local[agents] = np.arange(agents.size)
-        m = row.num_edges
-        edges = EdgeList(
-            num_agents=int(agents.size),
-            receivers=np.zeros(m, dtype=int),
-            senders=local[senders],
-            weights=row.weights.copy(),
-            row_starts=np.array([0] + [m] * agents.size, dtype=int),
-        )
-        G_star = None if self._G_star is None else self._G_star[agents]
-        return _Neighbourhood(agents=agents, edges=edges, receiver=0, G_star=G_star)
+    def _derive_neighbourhood(self, A: np.ndarray) -> EdgeList:
+        return EdgeList.from_adjacency(A, check=False).neighbourhood(self._i)
 
     def _CalcNeighbourhood(self, context, value) -> None:
         A = check_weights(
@@ -196,11 +134,12 @@ class ConsensusController(LeafSystem):
         value.set_value(self._derive_neighbourhood(A))
 
     def _CalcTwist(self, context, output) -> None:
-        hood = self._neighbourhood.Eval(context)
-        if hood.edges.num_edges == 0:
-            output.SetFromVector(np.zeros(6))
+        edges = self._neighbourhood.Eval(context)
+        if edges.num_edges == 0:
+            output.SetFromVector(np.zeros(TWIST_SIZE))
             return
-        bus = self._poses_port.Eval(context).reshape(self._n, POSE_SIZE)
-        rows = bus.take(hood.agents, axis=0)  # O(deg_i): only the agents the law reads
-        xi = laws.evaluate_law_packed(self._law, rows, hood.edges, hood.G_star)
-        output.SetFromVector(xi[hood.receiver])
+        # The bus is read in place; the law touches only agent i and its senders, O(deg_i).
+        xi = laws.evaluate_law_packed(
+            self._law, self._poses_port.Eval(context), edges, self._G_star
+        )
+        output.SetFromVector(xi[self._i])

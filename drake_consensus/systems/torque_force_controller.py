@@ -7,11 +7,12 @@ import dataclasses
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from .._checks import check_poses, check_shape
+from .._checks import check_count, check_instance
 from ..dynamic_laws import DynamicLawSpec, check_inertia, check_masses, dynamic_wrench
 from ..edges import EdgeList
 from ..graphs import check_adjacency
-from ..layout import unpack_poses
+from ..laws import check_formation
+from ..layout import POSE_SIZE, TWIST_SIZE, unpack_poses
 
 __all__ = ["TorqueForceController"]
 
@@ -28,21 +29,29 @@ class TorqueForceController(LeafSystem):
         output_ports:
         - wrench
 
-    ``poses`` is the pose bus (12 n, ``layout.pack_poses``), ``velocities`` the body-velocity
-    bus (6 n, ``[omega_j; v_j]`` per agent in its body frame), ``wrench`` is ``[tau_i; f_i]``
-    (6, body frame of agent i, N m and N). The law is ``dynamic_laws.dynamic_wrench(law, ...)``
-    evaluated on agent i's own row of the fixed adjacency matrix (the paper's Section 7 uses
-    time-invariant graphs), so it reads only the neighbours j in N_i. With ``formation`` (the
-    desired poses ``G_j*``, ``(n, 4, 4)``) it is the formation version of the laws. The output
-    has direct feedthrough from both inputs (a static law); the loop through a
-    RigidBodyAgent is not algebraic because the agent's outputs depend on its state only.
+    - ``poses`` (12 n): the pose bus (:func:`drake_consensus.layout.pack_poses`), ``G_j`` of
+      every agent.
+    - ``velocities`` (6 n): the body-velocity bus, ``[omega_j; v_j]`` per agent in its body
+      frame F_j (rad/s, m/s).
+    - ``wrench`` (6): ``[tau_i; f_i]`` in the body frame F_i (N m, N).
+
+    The law is ``dynamic_laws.dynamic_wrench(law, ...)`` evaluated on the edges into agent i of
+    the fixed adjacency matrix (:meth:`~drake_consensus.edges.EdgeList.neighbourhood`; the
+    paper's Section 7 uses time-invariant graphs), renumbered into the agents it reads
+    (:meth:`~drake_consensus.edges.EdgeList.compacted`), so each evaluation reads only i and
+    its neighbours j in N_i, O(deg_i). With ``formation`` (the desired poses ``G_j*``,
+    ``(n, 4, 4)``) it is the formation version of the laws. The output has direct feedthrough
+    from both inputs (a static law); the loop through a RigidBodyAgent is not algebraic
+    because the agent's outputs depend on its state only.
 
     Args:
         agent_index: i, in ``[0, num_agents)``.
-        num_agents: n.
-        law: a :class:`~drake_consensus.dynamic_laws.DynamicLawSpec`.
-        inertia: ``J_i (3, 3)``, or all agents' ``(n, 3, 3)`` (row i is used).
-        mass: ``m_i``, or all agents' ``(n,)`` (entry i is used).
+        num_agents: n >= 1.
+        law: a :class:`~drake_consensus.dynamic_laws.DynamicLawSpec` (validated here; a copy
+            is kept).
+        inertia: ``J_i (3, 3)`` (kg m^2, body frame), or all agents' ``(n, 3, 3)`` (row i is
+            used).
+        mass: ``m_i`` (kg), or all agents' ``(n,)`` (entry i is used).
         adjacency: the fixed ``(n, n)`` adjacency matrix; ``a_ii > 0`` is required.
         formation: desired poses ``(n, 4, 4)``, or None for consensus.
     """
@@ -59,48 +68,67 @@ class TorqueForceController(LeafSystem):
         formation=None,
     ):
         super().__init__()
-        if int(num_agents) != num_agents or num_agents < 1:
-            raise ValueError(f"num_agents must be a positive integer, got {num_agents!r}")
-        n = int(num_agents)
-        if int(agent_index) != agent_index or not 0 <= agent_index < n:
-            raise ValueError(f"agent_index must be an integer in [0, {n}), got {agent_index!r}")
-        i = int(agent_index)
-        if not isinstance(law, DynamicLawSpec):
-            raise ValueError(f"law must be a DynamicLawSpec, got {law!r}")
-        self._law = dataclasses.replace(law).validate()
+        n = check_count(num_agents, "num_agents")
+        i = check_count(agent_index, "agent_index", minimum=0, upper=n)
+        self._law = dataclasses.replace(check_instance(law, DynamicLawSpec, "law")).validate()
         J = check_inertia(inertia, n)[i]
         m = check_masses(mass, n)[i]
         A = check_adjacency(adjacency, n, name="adjacency")
-        edges = EdgeList.from_adjacency(A, receivers=[i])
+        G_star = check_formation(formation, n)
+        hood = EdgeList.from_adjacency(A, check=False).neighbourhood(i)
         self._i = i
         self._n = n
-        self._agents = edges.agents()
-        # Re-index the edges to the agents of row i so the law touches only them.
-        local = {int(a): k for k, a in enumerate(self._agents)}
-        self._edges = EdgeList.from_adjacency(
-            A[np.ix_(self._agents, self._agents)], receivers=[local[i]], check=False
-        )
-        self._local_i = local[i]
+        self._agents = hood.agents()
+        # The edges renumbered into the agents of row i, so the law touches only them.
+        self._edges = hood.compacted()
+        self._local_i = int(np.searchsorted(self._agents, i))
         k = self._agents.size
         self._J = np.broadcast_to(J, (k, 3, 3)).copy()
         self._m = np.full(k, float(m))
-        self._G_star = None
-        if formation is not None:
-            G_star = check_poses(formation, "formation")
-            check_shape(G_star, (n, 4, 4), "formation")
-            self._G_star = G_star[self._agents].copy()
-        self._poses = self.DeclareVectorInputPort("poses", 12 * n)
-        self._velocities = self.DeclareVectorInputPort("velocities", 6 * n)
-        self._wrench = self.DeclareVectorOutputPort("wrench", 6, self._CalcWrench)
+        self._G_star = None if G_star is None else G_star[self._agents]
+        self._poses = self.DeclareVectorInputPort(name="poses", size=POSE_SIZE * n)
+        self._velocities = self.DeclareVectorInputPort(name="velocities", size=TWIST_SIZE * n)
+        self._wrench = self.DeclareVectorOutputPort(
+            name="wrench", size=TWIST_SIZE, calc=self._CalcWrench
+        )
+
+    @property
+    def agent_index(self) -> int:
+        """i."""
+        return self._i
+
+    @property
+    def num_agents(self) -> int:
+        """n."""
+        return self._n
+
+    @property
+    def law(self) -> DynamicLawSpec:
+        """A copy of the (validated) law."""
+        return dataclasses.replace(self._law)
 
     @property
     def neighbours(self) -> np.ndarray:
         """Indices of the agents this controller reads (N_i, including i)."""
         return self._agents.copy()
 
+    def get_poses_input_port(self):
+        """The ``poses`` input port (12 n)."""
+        return self._poses
+
+    def get_velocities_input_port(self):
+        """The ``velocities`` input port (6 n)."""
+        return self._velocities
+
+    def get_wrench_output_port(self):
+        """The ``wrench`` output port (6)."""
+        return self._wrench
+
     def _CalcWrench(self, context, output):
-        G = unpack_poses(self._poses.Eval(context), self._n)[self._agents]
-        xi = np.asarray(self._velocities.Eval(context)).reshape(self._n, 6)[self._agents]
+        # Only the rows of the agents the law reads are unpacked, O(deg_i).
+        rows = self._poses.Eval(context).reshape(self._n, POSE_SIZE)[self._agents]
+        G = unpack_poses(rows, self._agents.size)
+        xi = self._velocities.Eval(context).reshape(self._n, TWIST_SIZE)[self._agents]
         wrench = dynamic_wrench(
             self._law,
             G,
