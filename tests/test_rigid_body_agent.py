@@ -284,13 +284,13 @@ def test_set_pose_and_velocity():
 
 
 def test_bad_input_raises():
-    with pytest.raises(ValueError, match=r"inertia\[0\] must be positive definite"):
+    with pytest.raises(ValueError, match=r"inertia must be positive definite"):
         RigidBodyAgent(inertia=np.diag([1.0, 0.0, 1.0]), mass=1.0)
-    with pytest.raises(ValueError, match=r"inertia\[0\] must be a symmetric matrix"):
+    with pytest.raises(ValueError, match=r"inertia must be a symmetric matrix"):
         RigidBodyAgent(inertia=[[1.0, 0.2, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], mass=1.0)
     with pytest.raises(ValueError, match=r"inertia must have shape \(3, 3\)"):
         RigidBodyAgent(inertia=np.eye(2), mass=1.0)
-    with pytest.raises(ValueError, match=r"mass\[0\] must be positive, got -1.0"):
+    with pytest.raises(ValueError, match=r"mass must be positive, got -1.0"):
         RigidBodyAgent(inertia=np.eye(3), mass=-1.0)
     with pytest.raises(ValueError, match=r"initial_pose must have shape \(4, 4\)"):
         RigidBodyAgent(inertia=np.eye(3), mass=1.0, initial_pose=np.tile(np.eye(4), (2, 1, 1)))

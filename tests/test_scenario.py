@@ -79,37 +79,43 @@ def test_overrides_dotted_and_yaml():
     "text, match",
     [
         ("sed: 1", r"<text>: invalid scenario: .*\['sed'\] were unknown"),
-        ("graph: {kind: rnd}", r"graph.kind: 'rnd' is not one of \['fixed', 'complete'"),
-        ("level: quantum", r"level: 'quantum' is not one of"),
-        ("form: blob", r"form: 'blob' is not one of"),
-        ("horizon: -1.0", r"horizon: expected a positive number, got -1.0"),
-        ("horizon: .nan", r"horizon: expected a finite number"),
-        ("log_period: 0.0", r"log_period: expected a positive number"),
-        ("horizon: 1.0\nlog_period: 2.0", r"log_period: expected a number <= 1"),
-        ("seed: -3", r"seed: expected a non-negative integer, got -3"),
+        (
+            "graph: {kind: rnd}",
+            r"graph.kind must be one of \['complete', 'cycle', 'fixed'.*got 'rnd'",
+        ),
+        ("level: quantum", r"level must be one of \['dynamic', 'kinematic'\], got 'quantum'"),
+        ("form: blob", r"form must be one of \['per_agent', 'swarm'\], got 'blob'"),
+        ("horizon: -1.0", r"horizon must be a finite positive number, got -1.0"),
+        ("horizon: .nan", r"horizon must be a finite positive number, got nan"),
+        ("log_period: 0.0", r"log_period must be a finite positive number, got 0.0"),
+        ("horizon: 1.0\nlog_period: 2.0", r"log_period must be <= horizon = 1, got 2.0"),
+        ("seed: -3", r"seed must be an integer >= 0, got -3"),
         ("seed: abc", r"<text>: invalid scenario: invalid literal for int"),
         ("seed: 1.5", r"<text>: invalid scenario: .*int"),
-        ("num_agents: 0", r"num_agents: expected a positive integer"),
+        ("num_agents: 0", r"num_agents must be an integer >= 1, got 0"),
         (
             "initial: {rotations: ball, max_angle: 4.0}",
-            r"initial.max_angle: expected a number <= 3.14",
+            r"initial.max_angle must be <= pi, got 4.0",
         ),
-        ("initial: {rotations: explicit}", r"initial.poses: expected 5 poses"),
+        ("initial: {rotations: explicit}", r"initial.poses must hold 5 poses .*, got 0"),
         (
             "num_agents: 1\ninitial: {rotations: explicit, poses: [[[1, 0], [0, 1]]]}",
-            r"initial.poses\[0\]: expected a 4x4 homogeneous matrix, got shape \(2, 2\)",
+            r"initial.poses\[0\] must be a 4x4 homogeneous matrix, got shape \(2, 2\)",
         ),
         (
             "num_agents: 1\ninitial: {translations: explicit, "
             "poses: [[[2,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]]}",
-            r"initial.poses.*not a rotation matrix",
+            r"rotation block of initial.poses\[0\] is not a rotation matrix",
         ),
         (
             "num_agents: 1\ninitial: {poses: [[[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]]}",
             r"initial.poses: given, but",
         ),
-        ("formation: {kind: explicit}", r"formation.poses: expected 5 poses"),
-        ("formation: {kind: circle}", r"formation.kind: 'circle' is not one of"),
+        ("formation: {kind: explicit}", r"formation.poses must hold 5 poses"),
+        (
+            "formation: {kind: circle}",
+            r"formation.kind must be one of \['explicit', 'none', 'random'\], got 'circle'",
+        ),
         ("law: {kind: third}", r"law.kind must be one of"),
         (
             "law: {kind: second, representation: euler}",
@@ -119,44 +125,56 @@ def test_overrides_dotted_and_yaml():
         ("graph: {kind: fixed}", r"graph.adjacency: required for graph.kind 'fixed'"),
         (
             "num_agents: 2\ngraph: {kind: fixed, adjacency: [[1, 1], [1, 0]]}",
-            r"graph.adjacency: .*self-loops",
+            r"graph.adjacency must have self-loops a_ii > 0 .* graph.adjacency\[1, 1\] = 0.0",
         ),
         (
             "graph: {kind: fixed, adjacency: [[1, 0], [0, 1]]}",
-            r"graph.adjacency: expected an \(5, 5\)",
+            r"graph.adjacency must have shape \(5, 5\) for 5 agents, got shape \(2, 2\)",
         ),
         (
             "graph: {kind: random, adjacency: [[1]]}",
             r"graph.adjacency: given, but graph.kind is 'random'",
         ),
-        ("graph: {kind: random, density: 1.5}", r"graph.density: expected a number <= 1"),
+        ("graph: {kind: random, density: 1.5}", r"graph.density must be <= 1, got 1.5"),
         (
             "graph: {kind: switching_random, switching_period: 0.0}",
-            r"graph.switching_period: expected a positive",
+            r"graph.switching_period must be a finite positive number, got 0.0",
         ),
         ("graph: {kind: schedule}", r"graph: kind 'schedule' needs exactly one of"),
-        ("graph: {kind: cycle, weight: -1.0}", r"graph.weight: expected a positive number"),
-        ("measurement: {noise: gaussian}", r"measurement.noise: 'gaussian' is not one of"),
+        (
+            "graph: {kind: cycle, weight: -1.0}",
+            r"graph.weight must be a finite positive number, got -1.0",
+        ),
+        (
+            "measurement: {noise: gaussian}",
+            r"measurement.noise must be one of \['additive', 'none', 'on_manifold'\]",
+        ),
         (
             "measurement: {noise: additive}",
             r"measurement.noise: 'additive' needs sampled measurements",
         ),
         (
             "measurement: {sampling_period: -0.1}",
-            r"measurement.sampling_period: expected a non-negative",
+            r"measurement.sampling_period must be a finite non-negative number, got -0.1",
         ),
         ("measurement: {exact_sampled_agents: true}", r"measurement.exact_sampled_agents: needs"),
-        ("integrator: {scheme: rk4}", r"integrator.scheme: 'rk4' is not one of \[.*runge_kutta3"),
-        ("integrator: {max_step: 0.0}", r"integrator.max_step: expected a positive number"),
+        (
+            "integrator: {scheme: rk4}",
+            r"integrator.scheme must be one of \[.*runge_kutta3.*\], got 'rk4'",
+        ),
+        (
+            "integrator: {max_step: 0.0}",
+            r"integrator.max_step must be a finite positive number, got 0.0",
+        ),
         ("level: dynamic\nform: swarm", r"form: 'swarm' is only available on the kinematic level"),
         (
             "level: dynamic\ngraph: {kind: switching_random}",
             r"graph.kind: 'switching_random' switches",
         ),
-        ("level: dynamic\ndynamic: {mass: -1.0}", r"dynamic.mass: expected a positive number"),
+        ("level: dynamic\ndynamic: {mass: -1.0}", r"dynamic.mass must be positive, got -1.0"),
         (
             "level: dynamic\ndynamic: {inertia: [[1, 0], [0, 1]]}",
-            r"dynamic.inertia: expected a \(3, 3\)",
+            r"dynamic.inertia must be a \(3, 3\) inertia matrix .* got shape \(2, 2\)",
         ),
         (
             "level: dynamic\ndynamic: {law: {rotation: spin}}",
@@ -256,7 +274,7 @@ def test_dynamic_velocities():
     s = load_scenario(
         "level: dynamic\ninitial: {angular_velocities: gaussian, angular_velocity_scale: 0.2}"
     )
-    with pytest.warns(ScenarioWarning, match="thm:4"):  # ball initial rotations, q >= pi
+    with pytest.warns(ScenarioWarning, match="Proposition 24"):  # ball rotations, q >= pi
         r = realize(s)
     assert r.initial_velocities.shape == (5, 6)
     assert np.all(r.initial_velocities[:, 3:] == 0) and np.any(r.initial_velocities[:, :3] != 0)
@@ -268,7 +286,7 @@ def test_dynamic_velocities():
     [
         ({"law.kind": "first_absolute"}, 1.5, False),
         ({"law.kind": "first_relative"}, 0.7, False),
-        ({"law.kind": "first_relative"}, 1.5, True),  # q < pi/4 needed (Prop. first_control_law:2)
+        ({"law.kind": "first_relative"}, 1.5, True),  # q < pi/4 needed (Proposition 9)
         (
             {"law.kind": "second", "law.rotation": "absolute", "law.representation": "sin"},
             1.5,
@@ -299,7 +317,7 @@ def test_region_warnings(law, max_angle, warns):
 
 
 def test_haar_rotations_warn_for_law_9():
-    with pytest.warns(ScenarioWarning, match=r"first_control_law:1 \(law \(9\)\) needs B_\{pi/2\}"):
+    with pytest.warns(ScenarioWarning, match=r"Proposition 8 \(law \(9\)\) needs B_\{pi/2\}"):
         realize(load_scenario("num_agents: 20\ninitial: {rotations: haar}"))
 
 

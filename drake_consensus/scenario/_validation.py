@@ -138,13 +138,7 @@ def validate_formation(formation, *, num_agents: int, path: str = "formation") -
 
 def validate_law(law, path: str = "law") -> None:
     """The kinematic law (a ``laws.LawSpec``), by its own ``validate``."""
-    try:
-        law.validate()
-    except ValueError as error:
-        message = str(error).replace("LawSpec.", f"{path}.")
-        raise ValueError(
-            message if message.startswith(f"{path}.") else f"{path}: {message}"
-        ) from None
+    law.validate(path=path)
 
 
 def validate_graph(graph, *, num_agents: int, path: str = "graph") -> None:
@@ -236,14 +230,7 @@ def validate_measurement(measurement, *, level: str, path: str = "measurement") 
 
 def validate_dynamic(dynamic, *, num_agents: int, path: str = "dynamic") -> None:
     """The dynamic law (``DynamicLawSpec.validate``), the plant, the inertias and masses."""
-    law_path = f"{path}.law"
-    try:
-        dynamic.law.validate()
-    except ValueError as error:
-        message = str(error)
-        raise ValueError(
-            f"{path}.{message}" if message.startswith("law.") else f"{law_path}: {message}"
-        ) from None
+    dynamic.law.validate(path=f"{path}.law")
     check_choice(dynamic.plant, PLANTS, f"{path}.plant")
     dynamic_parameters(dynamic, num_agents, path)
 
