@@ -31,7 +31,7 @@ import numpy as np
 import scipy.sparse
 from scipy.sparse.csgraph import connected_components
 
-from ._checks import as_float_array, check_choice, check_positive
+from ._checks import as_float_array, check_choice, check_count, check_positive
 
 __all__ = [
     "GRAPH_FAMILIES",
@@ -63,13 +63,6 @@ _CONNECTIVITY_KINDS = ("quasi_strong", "strong")
 # ----------------------------------------------------------------------------------------------
 
 
-def _check_num_agents(n, name: str = "n") -> int:
-    """A positive int number of agents."""
-    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-        raise ValueError(f"{name} must be a positive integer number of agents, got {n!r}")
-    return int(n)
-
-
 def _check_weights(A, name: str = "A", num_agents: int | None = None) -> np.ndarray:
     """``A`` as a float, square, finite, non-negative matrix (self-loops not required)."""
     A = as_float_array(A, name)
@@ -97,7 +90,7 @@ def check_adjacency(A, num_agents: int | None = None, *, name: str = "A") -> np.
     must be ``(num_agents, num_agents)``. Raises ValueError naming the shape, entry or value.
     """
     if num_agents is not None:
-        num_agents = _check_num_agents(num_agents, "num_agents")
+        num_agents = check_count(num_agents, "num_agents")
     A = _check_weights(A, name, num_agents)
     diagonal = np.diagonal(A)
     if np.any(diagonal <= 0):
@@ -280,7 +273,7 @@ def random_quasi_strongly_connected(
         density: probability of a 1 in the binary matrix, in [0, 1].
         mean_degree: alternative to ``density``, in [0, n].
     """
-    n = _check_num_agents(n)
+    n = check_count(n, "n")
     rng = _as_generator(rng)
     p = _resolve_density(n, density, mean_degree)
     order = rng.permutation(n)
@@ -295,7 +288,7 @@ def random_quasi_strongly_connected(
 
 
 def _family_start(n, weight) -> tuple[int, float, np.ndarray]:
-    n = _check_num_agents(n)
+    n = check_count(n, "n")
     weight = check_positive(weight, "weight")
     return n, weight, weight * np.eye(n)
 
@@ -346,8 +339,7 @@ def star_graph(
     listen to everybody (symmetric, strongly connected).
     """
     n, weight, A = _family_start(n, weight)
-    if isinstance(centre, bool) or not isinstance(centre, int | np.integer) or not 0 <= centre < n:
-        raise ValueError(f"centre must be an agent index in [0, {n - 1}], got {centre!r}")
+    centre = check_count(centre, "centre", minimum=0, upper=n)
     A[:, centre] = weight
     if undirected:
         A[centre, :] = weight
@@ -429,13 +421,7 @@ class AgentSwitchingSignal:
                 f"initial_row must be a 1-D row of n weights, got shape {initial_row.shape}"
             )
         n = initial_row.size
-        agent = self.agent
-        if isinstance(agent, bool) or not isinstance(agent, int | np.integer) or not 0 <= agent < n:
-            raise ValueError(
-                f"agent must be an index in [0, {n - 1}] (initial_row has {n} entries), "
-                f"got {agent!r}"
-            )
-        agent = int(agent)
+        agent = check_count(self.agent, "agent", minimum=0, upper=n)
         times = _check_times(self.times, "times")
         rows = as_float_array(self.rows, "rows")
         if rows.size == 0 and times.size == 0:
@@ -766,7 +752,7 @@ def random_switching_schedule(
     10 Hz: ``period = 0.1``); the first one holds on ``[.., period)``. Memory
     ``O(horizon / period * n^2)``.
     """
-    n = _check_num_agents(n)
+    n = check_count(n, "n")
     rng = _as_generator(rng)
     period = check_positive(period, "period")
     horizon = check_positive(horizon, "horizon")

@@ -13,7 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import as_float_array, check_poses, check_rotations, check_trailing_shape
+from ._checks import (
+    as_float_array,
+    check_count,
+    check_poses,
+    check_rotations,
+    check_trailing_shape,
+)
 
 __all__ = [
     "cross",
@@ -360,16 +366,6 @@ def project_to_rotation(M) -> np.ndarray:
     return U @ Vt
 
 
-def _check_count(n) -> int:
-    """``n`` as a non-negative int (the number of samples)."""
-    if isinstance(n, bool | np.bool_) or not isinstance(n, int | np.integer):
-        if not (isinstance(n, float | np.floating) and np.isfinite(n) and float(n).is_integer()):
-            raise ValueError(f"n must be a non-negative integer, got {n!r}")
-    if n < 0:
-        raise ValueError(f"n must be a non-negative integer, got {n!r}")
-    return int(n)
-
-
 def _check_rng(rng) -> np.random.Generator:
     if not isinstance(rng, np.random.Generator):
         raise ValueError(
@@ -380,7 +376,7 @@ def _check_rng(rng) -> np.random.Generator:
 
 def random_unit_vectors(n: int, rng: np.random.Generator) -> np.ndarray:
     """``n`` independent directions uniform on the unit sphere S^2, shape ``(n, 3)``."""
-    n = _check_count(n)
+    n = check_count(n, "n", minimum=0)
     rng = _check_rng(rng)
     v = rng.standard_normal((n, 3))
     norm = np.linalg.norm(v, axis=1, keepdims=True)
@@ -432,7 +428,7 @@ def random_rotations(
     acceptance probability ``(r - sin r) / pi`` is at least 1e-3 (r >= 0.57 rad), otherwise by
     the exact inverse of the restricted angle distribution with a uniform axis.
     """
-    n = _check_count(n)
+    n = check_count(n, "n", minimum=0)
     rng = _check_rng(rng)
     if max_angle is None:
         return quaternion_to_rotation(_haar_quaternions(n, rng))

@@ -85,7 +85,8 @@ def test_check_adjacency_returns_float_copy_of_valid_input():
         (np.zeros((0, 0)), {}, r"square"),
         ([[1.0, 1.0], [1.0, 0.0]], {}, r"self-loops.*A\[1, 1\] = 0\.0.*with_self_loops"),
         (np.eye(3), {"num_agents": 4}, r"\(4, 4\) for 4 agents.*\(3, 3\)"),
-        (np.eye(3), {"num_agents": 0}, r"num_agents must be a positive integer"),
+        (np.eye(3), {"num_agents": 0}, r"num_agents must be an integer >= 1, got 0"),
+        (np.eye(3), {"num_agents": 3.0}, r"num_agents must be an integer >= 1, got 3.0"),
         ([["a", "b"], ["c", "d"]], {}, r"numeric"),
     ],
 )
@@ -305,8 +306,9 @@ def test_random_graph_rejects_bad_density(kwargs, match):
 @pytest.mark.parametrize(
     ("n", "rng", "match"),
     [
-        (0, 0, "n must be a positive integer"),
-        (2.5, 0, "n must be a positive integer"),
+        (0, 0, "n must be an integer >= 1, got 0"),
+        (2.5, 0, "n must be an integer >= 1, got 2.5"),
+        (True, 0, "n must be an integer >= 1, got True"),
         (3, "seed", "rng must be a numpy.random.Generator or an int seed"),
     ],
 )
@@ -360,10 +362,11 @@ def test_family_edges_follow_the_listening_convention():
 @pytest.mark.parametrize(
     ("call", "match"),
     [
-        (lambda: graphs.star_graph(4, centre=4), r"centre must be an agent index in \[0, 3\]"),
-        (lambda: graphs.cycle_graph(0), "n must be a positive integer"),
+        (lambda: graphs.star_graph(4, centre=4), r"centre must be an integer in \[0, 4\), got 4"),
+        (lambda: graphs.star_graph(4, centre=1.0), r"centre must be an integer in \[0, 4\)"),
+        (lambda: graphs.cycle_graph(0), "n must be an integer >= 1, got 0"),
         (lambda: graphs.path_graph(3, weight=-1.0), "weight must be a finite positive"),
-        (lambda: graphs.complete_graph(3.0), "n must be a positive integer"),
+        (lambda: graphs.complete_graph(3.0), "n must be an integer >= 1, got 3.0"),
     ],
 )
 def test_families_reject_bad_arguments(call, match):
@@ -467,7 +470,8 @@ def test_agent_signal_dwell_time():
         ({"rows": [[1, 0, 1], [1, 1, 1], [1, 1, 1]]}, r"rows\[0\] must have a self-loop.*entry 1"),
         ({"initial_row": [1.0, 0.0, 1.0]}, r"initial_row must have a self-loop"),
         ({"rows": [[1, 1, -1], [1, 1, 1], [1, 1, 1]]}, r"rows\[0\] must have non-negative"),
-        ({"agent": 3}, r"agent must be an index in \[0, 2\]"),
+        ({"agent": 3}, r"agent must be an integer in \[0, 3\), got 3"),
+        ({"agent": True}, r"agent must be an integer in \[0, 3\), got True"),
         ({"initial_row": [[1.0, 1.0, 1.0]]}, r"initial_row must be a 1-D row"),
     ],
 )

@@ -477,14 +477,13 @@ def test_random_rotations_reproducible(rng):
     assert lie.random_rotations(0, rng).shape == (0, 3, 3)
     assert lie.random_rotations(0, rng, max_angle=0.1).shape == (0, 3, 3)
     assert lie.random_rotations(np.int64(2), rng).shape == (2, 3, 3)
-    assert lie.random_rotations(2.0, rng, max_angle=1).shape == (2, 3, 3)
 
 
-@pytest.mark.parametrize("n", [-1, 2.5, "3", None, np.inf, np.nan, True])
+@pytest.mark.parametrize("n", [-1, 2.5, 2.0, "3", None, np.inf, np.nan, True])
 def test_random_rotations_bad_n(n, rng):
-    with pytest.raises(ValueError, match="n must be a non-negative integer"):
+    with pytest.raises(ValueError, match=rf"n must be an integer >= 0, got {n!r}"):
         lie.random_rotations(n, rng)
-    with pytest.raises(ValueError, match="n must be a non-negative integer"):
+    with pytest.raises(ValueError, match=rf"n must be an integer >= 0, got {n!r}"):
         lie.random_unit_vectors(n, rng)
 
 

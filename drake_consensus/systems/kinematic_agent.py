@@ -23,7 +23,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from .. import lie
 from .._checks import check_nonnegative, check_poses, check_positive, check_shape
-from ..layout import POSE_SIZE, pack_poses, unpack_poses
+from ..layout import POSE_SIZE, TWIST_SIZE, pack_poses, unpack_poses
 
 __all__ = [
     "STATE_SIZE",
@@ -32,8 +32,6 @@ __all__ = [
     "kinematic_state_derivative",
     "poses_from_kinematic_state",
 ]
-
-_TWIST_SIZE = 6
 
 STATE_SIZE = 7
 """Continuous states per agent: ``[q_wxyz (4), T (3)]``."""
@@ -207,7 +205,7 @@ class KinematicAgent(LeafSystem):
         G0 = np.eye(4) if initial_pose is None else _check_single_pose(initial_pose, "initial_pose")
         self._lambda = check_nonnegative(norm_stabilization, "norm_stabilization")
         self.DeclareContinuousState(BasicVector(self._pose_to_state(G0)))
-        self._twist_port = self.DeclareVectorInputPort(name="twist", size=_TWIST_SIZE)
+        self._twist_port = self.DeclareVectorInputPort(name="twist", size=TWIST_SIZE)
         self._pose_port = self.DeclareVectorOutputPort(
             name="pose",
             size=POSE_SIZE,
@@ -245,7 +243,7 @@ class KinematicAgent(LeafSystem):
 
     def DoCalcTimeDerivatives(self, context, derivatives) -> None:
         x = context.get_continuous_state_vector().CopyToVector().reshape(1, STATE_SIZE)
-        xi = self._twist_port.Eval(context).reshape(1, _TWIST_SIZE)
+        xi = self._twist_port.Eval(context).reshape(1, TWIST_SIZE)
         # The pose output is cached in this context (the controllers have just read it).
         pose = self._pose_port.Eval(context).reshape(1, POSE_SIZE)
         x_dot = kinematic_state_derivative(x, xi, self._lambda, pose)
@@ -300,7 +298,7 @@ class SampledKinematicAgent(LeafSystem):
         offset = check_nonnegative(offset, "offset")
         G0 = np.eye(4) if initial_pose is None else _check_single_pose(initial_pose, "initial_pose")
         self._state_index = self.DeclareDiscreteState(pack_poses(G0))
-        self._twist_port = self.DeclareVectorInputPort(name="twist", size=_TWIST_SIZE)
+        self._twist_port = self.DeclareVectorInputPort(name="twist", size=TWIST_SIZE)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=self._period, offset_sec=offset, update=self._Propagate
         )

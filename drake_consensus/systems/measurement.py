@@ -2,32 +2,17 @@
 
 from __future__ import annotations
 
-import operator
-
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from .. import lie
-from .._checks import check_choice, check_nonnegative, check_positive
+from .._checks import check_choice, check_count, check_nonnegative, check_positive
 from ..layout import POSE_SIZE, pack_poses, unpack_poses
 
 __all__ = ["NOISE_MODELS", "NoisyPoseSampler", "apply_measurement_noise", "measurement_noise"]
 
 NOISE_MODELS = ("none", "additive", "on_manifold")
 """Rotation noise models of :class:`NoisyPoseSampler`."""
-
-
-def _check_count(value, name: str, *, minimum: int) -> int:
-    """An integer (not a bool) >= ``minimum``."""
-    if isinstance(value, bool | np.bool_):
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    try:
-        k = operator.index(value)
-    except TypeError as error:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}") from error
-    if k < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(k)
 
 
 def measurement_noise(
@@ -140,7 +125,7 @@ class NoisyPoseSampler(LeafSystem):
         offset: float = 0.0,
     ):
         super().__init__()
-        self._n = _check_count(num_agents, "num_agents", minimum=1)
+        self._n = check_count(num_agents, "num_agents")
         self._period = check_positive(period, "period")
         offset = check_nonnegative(offset, "offset")
         self._noise = check_choice(noise, NOISE_MODELS, "noise")
@@ -148,7 +133,7 @@ class NoisyPoseSampler(LeafSystem):
         self._translation_magnitude = check_nonnegative(
             translation_magnitude, "translation_magnitude"
         )
-        self._seed = _check_count(seed, "seed", minimum=0)
+        self._seed = check_count(seed, "seed", minimum=0)
         self._noisy = (noise != "none" and self._magnitude > 0) or self._translation_magnitude > 0
 
         size = POSE_SIZE * self._n

@@ -32,9 +32,17 @@ from pydrake.systems.framework import (
 )
 
 from .. import laws
-from .._checks import check_nonnegative, check_poses, check_positive, check_weights
+from .._checks import (
+    check_count,
+    check_instance,
+    check_nonnegative,
+    check_pose_stack,
+    check_poses,
+    check_positive,
+    check_weights,
+)
 from ..edges import EdgeList
-from ..layout import POSE_SIZE, pack_poses, unpack_poses
+from ..layout import POSE_SIZE, TWIST_SIZE, pack_poses, unpack_poses
 from ..lie import project_to_rotation, rotation_to_quaternion, se3_exp
 from .kinematic_agent import STATE_SIZE, kinematic_state_derivative, poses_from_kinematic_state
 
@@ -50,29 +58,12 @@ __all__ = [
     "poses_from_kinematic_state",
 ]
 
-TWIST_SIZE = 6
-
-
-# -- checks ----------------------------------------------------------------------------------
-
 
 def _check_initial_poses(initial_poses) -> np.ndarray:
-    G = check_poses(initial_poses, "initial_poses")
-    if G.ndim != 3 or G.shape[0] < 1:
-        raise ValueError(
-            f"initial_poses must be an (n, 4, 4) array of n >= 1 poses, got shape {G.shape}"
-        )
+    G = check_pose_stack(initial_poses, "initial_poses")
+    if G.shape[0] == 0:
+        raise ValueError(f"initial_poses must hold n >= 1 poses, got shape {G.shape}")
     return G
-
-
-def _check_num_agents(num_agents) -> int:
-    if (
-        isinstance(num_agents, bool)
-        or not isinstance(num_agents, int | np.integer)
-        or num_agents < 1
-    ):
-        raise ValueError(f"num_agents must be a positive integer, got {num_agents!r}")
-    return int(num_agents)
 
 
 # -- leaf systems -----------------------------------------------------------------------------
@@ -261,21 +252,9 @@ class SwarmConsensusController(LeafSystem):
 
     def __init__(self, *, num_agents, law, formation=None):
         super().__init__()
-        self.num_agents = n = _check_num_agents(num_agents)
-        if not isinstance(law, laws.LawSpec):
-            raise ValueError(f"law must be a laws.LawSpec, got {type(law).__name__}: {law!r}")
-        self._law = dataclasses.replace(law).validate()
-        if formation is None:
-            self._G_star = None
-        else:
-            G_star = check_poses(formation, "formation")
-            if G_star.shape != (n, 4, 4):
-                raise ValueError(
-                    f"formation must have shape (num_agents, 4, 4) = ({n}, 4, 4) (one desired "
-                    f"pose per agent), got shape {G_star.shape}"
-                )
-            self._G_star = G_star.copy()
-            self._G_star.setflags(write=False)
+        self.num_agents = n = check_count(num_agents, "num_agents")
+        self._law = dataclasses.replace(check_instance(law, laws.LawSpec, "law")).validate()
+        self._G_star = laws.check_formation(formation, n)
         self.num_edge_list_derivations = 0
         self._poses = self.DeclareVectorInputPort(name="poses", size=POSE_SIZE * n)
         self._adjacency = self.DeclareVectorInputPort(name="adjacency", size=n * n)
