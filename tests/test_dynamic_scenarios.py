@@ -243,7 +243,7 @@ def test_cli_run_on_a_dynamic_file_writes_the_figure(tmp_path, capsys):
 def test_cli_run_prints_the_thm4_warning(tmp_path, capsys):
     out = tmp_path / "abs"
     assert cli.main(["run", str(ABSOLUTE), "-o", str(out), "--horizon", "0.1", "--no-plots"]) == 0
-    assert "proposition:thm:4 (torque law (18)) needs a strongly connected graph" in (
+    assert "Proposition 24 (torque law (18)) needs a strongly connected graph" in (
         capsys.readouterr().err
     )
 
@@ -264,25 +264,25 @@ def test_describe_dynamic_law():
 BAD = [
     (
         {"dynamic.inertia": [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]},
-        r"dynamic.inertia: must be positive definite",
+        r"dynamic.inertia must be positive definite",
     ),
     (
         {"dynamic.inertia": [[1.0, 0.5, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]},
-        r"dynamic.inertia: expected a finite symmetric matrix",
+        r"dynamic.inertia must be a symmetric matrix",
     ),
-    ({"dynamic.inertia": [[1.0, 0.0], [0.0, 1.0]]}, r"dynamic.inertia: expected a \(3, 3\)"),
+    ({"dynamic.inertia": [[1.0, 0.0], [0.0, 1.0]]}, r"dynamic.inertia must be a \(3, 3\) inertia matrix"),
     (
         {"dynamic.inertias": [np.eye(3).tolist()] * 4 + [np.diag([1.0, 1.0, 0.0]).tolist()]},
-        r"dynamic.inertias\[4\]: must be positive definite",
+        r"dynamic.inertias\[4\] must be positive definite",
     ),
     (
         {"dynamic.inertias": [np.eye(3).tolist()] * 3},
-        r"dynamic.inertias: expected 5 \(3, 3\) matrices",
+        r"dynamic.inertias must hold 5 \(3, 3\) inertia matrices",
     ),
-    ({"dynamic.mass": 0.0}, r"dynamic.mass: expected a positive number, got 0.0"),
-    ({"dynamic.mass": -12.0}, r"dynamic.mass: expected a positive number"),
-    ({"dynamic.masses": [1.0, 2.0, -1.0, 1.0, 1.0]}, r"dynamic.masses\[2\]: expected a positive"),
-    ({"dynamic.masses": [1.0]}, r"dynamic.masses: expected 5 masses"),
+    ({"dynamic.mass": 0.0}, r"dynamic.mass must be positive, got 0.0"),
+    ({"dynamic.mass": -12.0}, r"dynamic.mass must be positive, got -12.0"),
+    ({"dynamic.masses": [1.0, 2.0, -1.0, 1.0, 1.0]}, r"dynamic.masses\[2\] must be positive, got -1.0"),
+    ({"dynamic.masses": [1.0]}, r"dynamic.masses must hold 5 masses"),
     (
         {"graph.kind": "switching_random"},
         r"graph.kind: 'switching_random' switches, but the dynamic level supports fixed graphs",
@@ -296,7 +296,7 @@ BAD = [
     ),
     ({"dynamic.law.rotation_gain": 0.0}, r"dynamic.law.rotation_gain"),
     ({"dynamic.law.representation": "euler"}, r"dynamic.law.representation"),
-    ({"dynamic.plant": "mujoco"}, r"dynamic.plant: 'mujoco' is not one of"),
+    ({"dynamic.plant": "mujoco"}, r"dynamic.plant must be one of \['multibody', 'rigid_body'\], got 'mujoco'"),
     ({"form": "swarm"}, r"form: 'swarm' is only available on the kinematic level"),
 ]
 
@@ -311,11 +311,11 @@ def test_bad_dynamic_input_is_caught_before_building():
     """A scenario edited after loading is validated again by build_diagram and simulate."""
     scenario = load_scenario(RELATIVE)
     scenario.dynamic.mass = -1.0
-    with pytest.raises(ValueError, match=r"dynamic.mass: expected a positive number"):
+    with pytest.raises(ValueError, match=r"dynamic.mass must be positive, got -1.0"):
         build_diagram(scenario)
     scenario = load_scenario(RELATIVE)
     scenario.dynamic.inertia = np.diag([0.13, 0.10, -0.05])
-    with pytest.raises(ValueError, match=r"dynamic.inertia: must be positive definite"):
+    with pytest.raises(ValueError, match=r"dynamic.inertia must be positive definite"):
         simulate(scenario)
     scenario = load_scenario(RELATIVE)
     scenario.graph.kind = "switching_random"
@@ -330,10 +330,10 @@ def test_region_warnings_of_thm4_and_thm5():
     assert region_warnings(formation, realize(formation, warn=False)) == []
     absolute = load_scenario(ABSOLUTE)
     (message,) = region_warnings(absolute, realize(absolute, warn=False))
-    assert "thm:4 (torque law (18)) needs a strongly connected graph" in message
+    assert "Proposition 24 (torque law (18)) needs a strongly connected graph" in message
     with pytest.warns(ScenarioWarning, match=r"not above the sufficient bound q / \(r/2 - r1\)"):
         realize(load_scenario(RELATIVE, {"initial.max_angle": 0.5}))
-    with pytest.warns(ScenarioWarning, match=r"thm:5 \(torque law \(19\).*needs r1 < r/2"):
+    with pytest.warns(ScenarioWarning, match=r"Proposition 26 \(torque law \(19\).*needs r1 < r/2"):
         realize(load_scenario(RELATIVE, {"initial.max_angle": 1.5}))
     wide_absolute = load_scenario(ABSOLUTE, {"initial.max_angle": 1.5})
     messages = region_warnings(wide_absolute, realize(wide_absolute, warn=False))
