@@ -10,7 +10,13 @@
 - :func:`plot_dynamic_consensus`: the Section 7 figure "Convergence to consensus" (one row per
   law pair: ``|x_i - x_1|`` left, ``|T_i - T_1|`` right, i = 2..n);
 - :func:`plot_velocities`: ``|omega_i(t)|`` and ``|v_i(t)|`` of the body twists;
-- :func:`save_figure`: write a PNG and close the figure.
+- :func:`plot_campaign_histograms`: a Monte Carlo campaign's final disagreements by outcome and
+  its convergence times;
+- :func:`plot_campaign_evolution`: fraction of a campaign's runs at consensus over time and
+  quantiles of their disagreement;
+- :func:`plot_counterexample`: the translation disagreement of Sec. 6.2's laws (13), (14);
+- :func:`plot_exponential_rate`: disagreements on a log scale against ``exp(-rate t)``;
+- :func:`save_figure`: write an image (PNG by default) at :data:`DPI`.
 
 Agents are numbered 1..n in legends, as in the paper (index 0 in the arrays is agent 1).
 Every function returns the ``matplotlib.figure.Figure``; nothing is shown.
@@ -18,15 +24,24 @@ Every function returns the ``matplotlib.figure.Figure``; nothing is shown.
 
 from __future__ import annotations
 
+import math
 import pathlib
+from collections.abc import Mapping, Sequence
 
 import numpy as np
+from matplotlib import colormaps
+from matplotlib.figure import Figure
 
 from .results import SimulationResult
 
 __all__ = [
+    "DPI",
+    "plot_campaign_evolution",
+    "plot_campaign_histograms",
+    "plot_counterexample",
     "plot_disagreement",
     "plot_dynamic_consensus",
+    "plot_exponential_rate",
     "plot_formation_vs_consensus",
     "plot_rotation_errors",
     "plot_sampled",
@@ -41,10 +56,22 @@ _LINE_STYLES = ("-", "--", "-.", ":")
 _LOG_FLOOR = 1e-16
 """Values below this are clipped before a log-scale plot (exact zeros, e.g. agent 1 itself)."""
 
+DPI = 120
+"""Resolution of the images :func:`save_figure` writes (dots per inch)."""
+
+OUTCOME_COLORS = {
+    "consensus": "tab:green",
+    "stalled_antipodal": "tab:red",
+    "stalled": "tab:orange",
+    "slow": "tab:olive",
+    "diverged": "tab:purple",
+    "other": "tab:gray",
+    "error": "k",
+}
+"""Colour of each Monte Carlo outcome (consensus, then the failure classes) in histograms."""
+
 
 def _figure(nrows, ncols, *, width=10.0, height=None):
-    from matplotlib.figure import Figure
-
     height = height if height is not None else 2.8 * nrows + 0.6
     fig = Figure(figsize=(width, height), layout="constrained")
     axes = fig.subplots(nrows, ncols, squeeze=False)
@@ -71,8 +98,6 @@ def _agent_color(i: int, n: int):
     """The same colour for agent i in every panel (tab10, or viridis beyond 10 agents)."""
     if n <= 10:
         return f"C{i}"
-    from matplotlib import colormaps
-
     return colormaps["viridis"](i / max(1, n - 1))
 
 
@@ -145,18 +170,9 @@ def plot_rotation_errors(results, titles=None, *, log: bool = True, suptitle=Non
     ``results`` is a SimulationResult or a sequence of them; ``titles`` one title per panel
     (default: each result's law). Panels share the y axis, so the laws compare at a glance.
     """
-    if isinstance(results, SimulationResult):
-        results = [results]
-    results = [_check_result(r, f"results[{k}]") for k, r in enumerate(results)]
-    if not results:
-        raise ValueError("results must hold at least one SimulationResult")
-    if titles is None:
-        titles = [r.metadata.get("law", r.scenario_name) for r in results]
-    titles = list(titles)
-    if len(titles) != len(results):
-        raise ValueError(
-            f"titles must have {len(results)} entries (one per result), got {len(titles)}"
-        )
+    results, titles = _results_and_titles(
+        results, titles, default=lambda r, k: r.metadata.get("law", r.scenario_name)
+    )
     fig, axes = _figure(1, len(results), width=5.0 * len(results) + 0.5, height=3.8)
     for ax, result, title in zip(axes[0], results, titles, strict=True):
         _agent_lines(ax, result.times, result.rotation_error(), first=1, log=log)
@@ -283,14 +299,19 @@ def plot_disagreement(result: SimulationResult, *, title=None):
     return fig
 
 
-def _results_and_titles(results, titles):
+def _default_title(result: SimulationResult, k: int) -> str:
+    return _title(result, f"result {k + 1}")
+
+
+def _results_and_titles(results, titles, default=_default_title):
+    """``results`` as a checked list and one title per result (``default(result, k)``)."""
     if isinstance(results, SimulationResult):
         results = [results]
     results = [_check_result(r, f"results[{k}]") for k, r in enumerate(results)]
     if not results:
         raise ValueError("results must hold at least one SimulationResult")
     if titles is None:
-        titles = [_title(r, f"result {k + 1}") for k, r in enumerate(results)]
+        titles = [default(r, k) for k, r in enumerate(results)]
     elif isinstance(titles, str):
         titles = [titles]
     titles = list(titles)
@@ -317,8 +338,6 @@ def plot_dynamic_consensus(results, titles=None, *, log: bool = True, suptitle=N
         log: log-scale y axes.
         suptitle: optional title of the whole figure.
     """
-    from matplotlib.figure import Figure
-
     results, titles = _results_and_titles(results, titles)
     rows = len(results)
     fig = Figure(figsize=(10.5, 3.0 * rows + 0.8), layout="constrained")
@@ -377,7 +396,163 @@ def plot_velocities(result: SimulationResult, *, log: bool = False, title=None):
     return fig
 
 
-def save_figure(fig, path, *, dpi: int = 120) -> pathlib.Path:
+def plot_campaign_histograms(
+    final_disagreements: Mapping[str, Sequence[float]],
+    convergence_times: Sequence[float],
+    *,
+    tolerance: float | None = None,
+    title: str | None = None,
+):
+    """Histograms of a Monte Carlo campaign (:meth:`montecarlo.CampaignSummary.plot` draws it).
+
+    Left: ``log10`` of the final max geodesic disagreement of the ``R~_i`` [rad] of every run,
+    one stacked histogram on common bins with a colour per outcome (:data:`OUTCOME_COLORS`;
+    values below 1e-16 clipped), and the rotation ``tolerance`` [rad] as a dashed line. Right:
+    convergence times [s] of the runs that reached consensus.
+
+    Args:
+        final_disagreements: outcome (``"consensus"`` or a failure class) -> final
+            disagreements [rad] of its runs; outcomes without runs may be left out.
+        convergence_times: seconds, one per successful run.
+        tolerance: the criterion's rotation tolerance [rad], or None.
+        title: the figure's title.
+    """
+    groups = {
+        name: np.log10(np.maximum(np.asarray(values, dtype=float), _LOG_FLOOR))
+        for name, values in final_disagreements.items()
+        if len(values)
+    }
+    fig, axes = _figure(1, 2, width=10.0, height=4.0)
+    left, right = axes[0]
+    if groups:
+        everything = np.concatenate(list(groups.values()))
+        bins = np.linspace(min(everything.min(), -16.0), max(everything.max(), 1.0), 41)
+        left.hist(
+            list(groups.values()),
+            bins=bins,
+            stacked=True,
+            color=[OUTCOME_COLORS.get(name, "tab:gray") for name in groups],
+            label=[f"{name} ({values.size})" for name, values in groups.items()],
+        )
+    if tolerance:
+        left.axvline(math.log10(tolerance), color="k", linestyle="--", label="tolerance")
+    left.set_xlabel(r"$\log_{10}$ final max geodesic disagreement of $\tilde R_i$ (rad)")
+    left.set_ylabel("runs")
+    if left.get_legend_handles_labels()[0]:
+        left.legend(loc="upper center", fontsize="small")
+    times = np.asarray(convergence_times, dtype=float)
+    if times.size:
+        right.hist(times, bins=30, color=OUTCOME_COLORS["consensus"])
+    right.set_xlabel("convergence time of the runs that reached consensus (s)")
+    right.set_ylabel("runs")
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_campaign_evolution(
+    curves: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]],
+    tolerance: float,
+    *,
+    title: str | None = None,
+):
+    """Monte Carlo campaigns over time, one colour per campaign (e.g. per law).
+
+    Left: the fraction of runs whose rotation [rad] and translation [m] disagreements are both
+    below ``tolerance``; right: the 50, 90 and 99 % quantiles over the runs of the max geodesic
+    disagreement of the ``R~_i`` [rad], log scale.
+
+    Args:
+        curves: label -> ``(times (m,), rotation (N, m), translation (N, m))``, the stored
+            traces of N runs on a common time grid [s]; campaigns without runs are skipped.
+        tolerance: the consensus tolerance (rad and m).
+        title: the figure's title.
+    """
+    fig, axes = _figure(1, 2, width=12.0, height=4.2)
+    left, right = axes[0]
+    for k, (label, (times, rotation, translation)) in enumerate(curves.items()):
+        if rotation.size == 0:
+            continue
+        color = f"C{k}"
+        converged = (rotation < tolerance) & (translation < tolerance)
+        left.plot(times, converged.mean(axis=0), color=color, label=label)
+        for q, style in ((50, "-"), (90, "--"), (99, ":")):
+            right.semilogy(
+                times,
+                np.maximum(np.percentile(rotation, q, axis=0), _LOG_FLOOR),
+                style,
+                color=color,
+                label=f"{label}, {q} % quantile",
+            )
+    left.set_ylabel(f"fraction of runs with both disagreements < {tolerance:g}")
+    right.set_ylabel(r"max geodesic disagreement of $\tilde R_i$ (rad)")
+    for ax, fontsize in ((left, 8), (right, 7)):
+        if ax.lines:
+            ax.legend(fontsize=fontsize)
+        ax.set_xlabel("time t [s]")
+        ax.grid(True, alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_counterexample(results, labels, *, title=None):
+    """Sec. 6.2: the translation disagreement ``max_ij |T_i - T_j|`` [m] of each result, log y.
+
+    ``results``: SimulationResults (law (13), then law (14) on the same data); ``labels`` one
+    legend entry per result.
+    """
+    results, labels = _results_and_titles(results, labels)
+    fig, axes = _figure(1, 1, width=7.0, height=4.2)
+    ax = axes[0, 0]
+    for result, label in zip(results, labels, strict=True):
+        ax.semilogy(result.times, result.translation_disagreement(), label=label)
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel(r"$\max_{ij} \|T_i - T_j\|$ (m)")
+    ax.set_title(
+        title
+        if title is not None
+        else r"$R_i = \mathrm{diag}(-1, -1, 1)$, planar translations, directed cycle"
+    )
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    return fig
+
+
+def plot_exponential_rate(
+    panels: Mapping[str, Sequence[tuple[str, np.ndarray, np.ndarray, float]]],
+    *,
+    ylim: tuple[float, float] = (1e-12, 4.0),
+):
+    """Exponential decay of disagreements against a predicted rate, one panel per key.
+
+    Each curve ``(label, times (m,) [s], values (m,), rate [1/s])`` is drawn on a log scale
+    (values below 1e-16 clipped) with ``values[0] exp(-rate t)`` dotted in the same colour. For
+    the Proposition "exponential" experiment the keys are representations of law (12), the
+    values max geodesic disagreements [rad] and the rates ``g'(0) lambda_2(L)``.
+    """
+    if not panels:
+        raise ValueError("panels must hold at least one panel, got none")
+    fig, axes = _figure(1, len(panels), width=6.0 * len(panels), height=4.2)
+    for ax, (name, curves) in zip(axes[0], panels.items(), strict=True):
+        for label, times, values, rate in curves:
+            times = np.asarray(times, dtype=float)
+            values = np.asarray(values, dtype=float)
+            (line,) = ax.semilogy(times, np.maximum(values, _LOG_FLOOR), label=label)
+            ax.semilogy(
+                times, values[0] * np.exp(-rate * times), ":", color=line.get_color(), linewidth=1
+            )
+        ax.set_ylim(*ylim)
+        ax.set_xlabel("time t [s]")
+        ax.set_ylabel("max geodesic disagreement (rad)")
+        ax.set_title(f"law (12), {name}: dotted exp(-g'(0) lambda_2 t)")
+        ax.grid(True, alpha=0.3)
+        if curves:
+            ax.legend(fontsize=7)
+    return fig
+
+
+def save_figure(fig, path, *, dpi: int = DPI) -> pathlib.Path:
     """Write ``fig`` as an image (format from the suffix, PNG by default) and return the path."""
     path = pathlib.Path(path)
     if not path.suffix:

@@ -1,9 +1,11 @@
-"""Tests of drake_consensus.montecarlo: seeds, store/resume, workers, intervals, classifier."""
+"""Tests of drake_consensus.montecarlo: seeds, store/resume, workers, intervals, classifier.
 
-from __future__ import annotations
+No ``from __future__ import annotations`` here: the toy scenario must keep real field types so
+that pydrake's ``yaml_dump_typed`` can write it into the store's header, like a ``Scenario``.
+"""
 
-import argparse
 import dataclasses
+import fcntl
 import json
 import math
 import signal
@@ -18,7 +20,7 @@ import pytest
 from scipy import stats
 from scipy.integrate import solve_ivp
 
-from drake_consensus import graphs, lie
+from drake_consensus import cli, graphs, lie
 from drake_consensus import montecarlo as mc
 from drake_consensus.montecarlo import (
     CampaignInterrupted,
@@ -263,14 +265,12 @@ def test_scenario_seed_only_sets_the_default_campaign_seed(tmp_path):
 
 
 def test_a_store_in_use_is_locked(tmp_path):
-    store = mc._Store(tmp_path / "c.jsonl")
-    try:
+    with open(tmp_path / "c.jsonl", "a+b") as other:  # another campaign holding the store
+        fcntl.flock(other.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         with pytest.raises(ValueError, match="in use by another running campaign"):
             run_campaign(
                 ToyScenario(), runs=1, store=tmp_path / "c.jsonl", run_function=synthetic_run
             )
-    finally:
-        store.close()
     run_campaign(
         ToyScenario(),
         runs=1,
@@ -306,8 +306,10 @@ def test_lambda_with_workers_is_rejected():
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"runs": 0}, "runs must be at least 1"),
-        ({"runs": 2, "workers": 0}, "workers must be at least 1"),
+        ({"runs": 0}, "runs must be an integer >= 1, got 0"),
+        ({"runs": 2.0}, "runs must be an integer >= 1, got 2.0"),
+        ({"runs": 2, "workers": 0}, "workers must be an integer >= 1, got 0"),
+        ({"runs": 2, "workers": True}, "workers must be an integer >= 1, got True"),
         ({"runs": 2, "on_error": "ignore"}, "on_error"),
         ({"runs": 2, "horizon": -1.0}, "horizon"),
     ],
@@ -324,6 +326,16 @@ def test_scenario_without_seed_is_rejected():
 
     with pytest.raises(ValueError, match="no field 'seed'"):
         run_campaign(NoSeed(), runs=1, run_function=synthetic_run)
+
+
+def test_scenario_that_yaml_cannot_write_is_a_clear_error():
+    @dataclasses.dataclass
+    class StringAnnotations:  # what ``from __future__ import annotations`` makes of fields
+        seed: "int" = 0
+        horizon: "float" = 1.0
+
+    with pytest.raises(ValueError, match="StringAnnotations cannot be written as YAML"):
+        run_campaign(StringAnnotations(), runs=1, run_function=synthetic_run, progress=False)
 
 
 def test_on_error_record_stores_the_error_class(tmp_path):
@@ -435,7 +447,12 @@ def test_intervals_at_the_edges(k):
 
 @pytest.mark.parametrize(
     ("args", "match"),
-    [((1, 0), "n must be at least 1"), ((5, 4), "at most n"), ((1, 2, 1.0), "confidence")],
+    [
+        ((1, 0), "n must be an integer >= 1, got 0"),
+        ((5, 4), "at most n"),
+        ((-1, 4), "successes must be an integer >= 0"),
+        ((1, 2, 1.0), "confidence"),
+    ],
 )
 def test_intervals_reject_bad_counts(args, match):
     with pytest.raises(ValueError, match=match):
@@ -543,39 +560,68 @@ def test_summary_table_dict_plot_and_load(tmp_path):
     assert loaded.header["versions"]["numpy"] == np.__version__
 
 
-def test_progress_falls_back_to_stderr_without_tqdm(monkeypatch, capsys):
-    monkeypatch.setitem(sys.modules, "tqdm", None)  # import tqdm raises ImportError
-    run_campaign(ToyScenario(), runs=3, run_function=synthetic_run, progress=True)
-    err = capsys.readouterr().err
-    assert "montecarlo: 3/3 runs done" in err
+def test_progress_falls_back_to_stderr_without_tqdm():
+    script = textwrap.dedent(f"""
+        import sys
+        sys.modules["tqdm"] = None  # import tqdm raises ImportError, whether installed or not
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        from drake_consensus.montecarlo import run_campaign
+        from test_montecarlo import ToyScenario, synthetic_run
+        run_campaign(ToyScenario(), runs=3, run_function=synthetic_run, progress=True)
+    """)
+    completed = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, check=False, timeout=120
+    )
+    assert completed.returncode == 0, completed.stderr
+    assert "montecarlo: 0/3 runs done, running the rest" in completed.stderr
+    assert "montecarlo: 3/3 runs done" in completed.stderr
 
 
 def test_cli_runs_and_writes_outputs(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(mc, "_resolve_scenario", lambda _: ToyScenario(seed=6))
-    monkeypatch.setattr(mc, "default_run_function", synthetic_run)
-    parser = mc.add_montecarlo_arguments(argparse.ArgumentParser())
-    args = parser.parse_args(
-        [
-            "toy.yaml",
-            "--runs",
-            "4",
-            "--output",
-            str(tmp_path / "out"),
-            "--no-progress",
-            "--horizon",
-            "3",
-        ]
-    )
-    assert mc.montecarlo_command(args) == 0
-    out = capsys.readouterr().out
-    assert "/ 4" in out
-    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    def toy_campaign(scenario, **kwargs):  # the CLI's campaign on the toy scenario
+        assert scenario.name == "montecarlo_test"  # the CLI loaded the YAML file
+        return run_campaign(ToyScenario(seed=6), run_function=synthetic_run, **kwargs)
+
+    monkeypatch.setattr(cli, "run_campaign", toy_campaign)
+    path = tmp_path / "scenario.yaml"
+    path.write_text(REAL_SCENARIO)
+    out = tmp_path / "out"
+    argv = ["montecarlo", str(path), "--runs", "4", "--output", str(out), "--no-progress"]
+    assert cli.main([*argv, "--horizon", "3"]) == 0
+    printed = capsys.readouterr().out
+    assert "/ 4" in printed and "clopper-pearson (default)" in printed
+    summary = json.loads((out / "summary.json").read_text())
     assert summary["num_runs"] == 4 and summary["horizon"] == 3.0
-    assert (tmp_path / "out" / "histograms.png").stat().st_size > 0
-    assert len(_run_lines(tmp_path / "out" / "campaign.jsonl")) == 4
-    args.seed = 1  # same store, another campaign: a clear error and exit status 2
-    assert mc.montecarlo_command(args) == 2
-    assert "different campaign" in capsys.readouterr().err
+    assert (out / "histograms.png").read_bytes()[:4] == b"\x89PNG"
+    assert len(_run_lines(out / "campaign.jsonl")) == 4
+    # same store, another campaign: a clear one-line error and exit status 2
+    assert cli.main([*argv, "--horizon", "3", "--seed", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("drake-consensus montecarlo: error:") and "different campaign" in err
+    assert cli.main([*argv, "--runs", "0"]) == 2
+    assert "runs must be an integer >= 1, got 0" in capsys.readouterr().err
+    assert cli.main([*argv, "--rotation-tolerance", "-1"]) == 2
+    assert "rotation_tolerance" in capsys.readouterr().err
+
+
+def test_cli_interrupted_campaign_exits_130_and_keeps_the_runs(tmp_path, monkeypatch, capsys):
+    path = tmp_path / "scenario.yaml"
+    path.write_text(REAL_SCENARIO)
+    INTERRUPT_SEEDS.add(derive_seed(0, 2))
+    monkeypatch.setattr(
+        cli,
+        "run_campaign",
+        lambda scenario, **kw: run_campaign(ToyScenario(), run_function=interrupting_run, **kw),
+    )
+    try:
+        code = cli.main(
+            ["montecarlo", str(path), "--runs", "5", "--output", str(tmp_path), "--no-progress"]
+        )
+    finally:
+        INTERRUPT_SEEDS.clear()
+    assert code == 130
+    assert "interrupted after 2 runs" in capsys.readouterr().err
+    assert json.loads((tmp_path / "summary.json").read_text())["num_runs"] == 2
 
 
 # ------------------------------------------------------------------------------------------
@@ -647,10 +693,10 @@ def test_real_campaign_two_workers_end_to_end(tmp_path):
 def test_real_cli_with_a_yaml_file(tmp_path, capsys):
     path = tmp_path / "scenario.yaml"
     path.write_text(REAL_SCENARIO.replace("initial: {rotations: ball", "initial: {rotations: haar"))
-    parser = mc.add_montecarlo_arguments(argparse.ArgumentParser())
     out = tmp_path / "out"
-    args = parser.parse_args(
+    code = cli.main(
         [
+            "montecarlo",
             str(path),
             "--runs",
             "2",
@@ -663,7 +709,7 @@ def test_real_cli_with_a_yaml_file(tmp_path, capsys):
             "--no-progress",
         ]
     )
-    assert mc.montecarlo_command(args) == 0
+    assert code == 0
     assert "/ 2" in capsys.readouterr().out
     summary = json.loads((out / "summary.json").read_text())
     assert summary["num_runs"] == 2 and summary["campaign_seed"] == 5
@@ -672,6 +718,5 @@ def test_real_cli_with_a_yaml_file(tmp_path, capsys):
     assert [r["seed"] for r in records] == [derive_seed(5, 0), derive_seed(5, 1)]
     # Haar initial rotations leave the region of the proposition: the warning is kept per run.
     assert any("ScenarioWarning" in w for r in records for w in r["warnings"])
-    bad = parser.parse_args([str(tmp_path / "missing.yaml"), "--output", str(out)])
-    assert mc.montecarlo_command(bad) == 2
+    assert cli.main(["montecarlo", str(tmp_path / "missing.yaml"), "--output", str(out)]) == 2
     assert "scenario file not found" in capsys.readouterr().err

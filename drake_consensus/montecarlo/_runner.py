@@ -1,0 +1,312 @@
+"""Running a campaign: the worker context, the process pool, progress and Ctrl-C."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import multiprocessing
+import pickle
+import signal
+import sys
+import time
+import traceback
+import warnings
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from .._checks import check_choice, check_count
+from ..provenance import versions
+from ._criteria import RunRecord, SuccessCriterion, trace_from_result
+from ._seeds import (
+    check_campaign_seed,
+    default_run_function,
+    derive_seed,
+    qualified_name,
+    replace_fields,
+    resolve_scenario,
+)
+from ._statistics import INTERVAL_METHODS, CampaignSummary
+from ._store import STORE_FORMAT, Store, check_header, scenario_text
+
+try:
+    from tqdm import tqdm
+except ImportError:  # optional: progress lines on stderr instead
+    tqdm = None
+
+
+@dataclasses.dataclass(frozen=True)
+class _RunContext:
+    scenario: Any
+    campaign_seed: int
+    run_function: Callable
+    criterion: SuccessCriterion
+    on_error: str
+
+
+def _execute(context: _RunContext, run_index: int) -> RunRecord:
+    seed = derive_seed(context.campaign_seed, run_index)
+    scenario = dataclasses.replace(context.scenario, seed=seed)
+    start = time.perf_counter()
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            # "always": the same messages in every run whichever process it runs in.
+            warnings.simplefilter("always", UserWarning)
+            trace = trace_from_result(context.run_function(scenario))
+    except Exception as error:
+        if context.on_error == "raise":
+            error.add_note(
+                f"raised in Monte Carlo run {run_index} (seed {seed}); finished runs are kept in "
+                "the store; replay it with replay_run, or pass on_error='record'"
+            )
+            raise
+        return RunRecord(
+            run_index=run_index,
+            seed=seed,
+            success=False,
+            failure_class="error",
+            convergence_time=None,
+            final_time=None,
+            initial_rotation_disagreement=None,
+            final_rotation_disagreement=None,
+            initial_translation_disagreement=None,
+            final_translation_disagreement=None,
+            wall_time=time.perf_counter() - start,
+            error="".join(traceback.format_exception_only(error)).strip(),
+        )
+    wall_time = time.perf_counter() - start
+    messages = []
+    for caught_warning in caught:
+        if not issubclass(caught_warning.category, UserWarning):  # not ours: pass it on
+            warnings.warn_explicit(
+                caught_warning.message,
+                caught_warning.category,
+                caught_warning.filename,
+                caught_warning.lineno,
+            )
+            continue
+        message = f"{caught_warning.category.__name__}: {caught_warning.message}"[:300]
+        if message not in messages and len(messages) < 5:
+            messages.append(message)
+    return RunRecord.from_trace(
+        run_index, seed, trace, context.criterion, wall_time, warnings=messages
+    )
+
+
+_WORKER_CONTEXT: _RunContext | None = None
+
+
+def _init_worker(context: _RunContext) -> None:
+    global _WORKER_CONTEXT
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    _WORKER_CONTEXT = context
+
+
+def _worker_run(run_index: int) -> RunRecord:
+    assert _WORKER_CONTEXT is not None
+    return _execute(_WORKER_CONTEXT, run_index)
+
+
+class CampaignInterrupted(KeyboardInterrupt):
+    """Raised by :func:`run_campaign` on Ctrl-C; ``.summary`` holds the finished runs."""
+
+    def __init__(self, summary: CampaignSummary, store):
+        super().__init__(
+            f"campaign interrupted after {summary.num_runs} runs"
+            + (f"; run it again with store={str(store)!r} to resume" if store else "")
+        )
+        self.summary = summary
+
+
+class _Progress:
+    """tqdm when importable, else a line on stderr about every 5 % (or 2 s)."""
+
+    def __init__(self, total: int, initial: int, enabled: bool):
+        self.total, self.done, self.successes = total, initial, 0
+        self.enabled = enabled and initial < total
+        self._bar = None
+        self._start = self._last = time.monotonic()
+        if not self.enabled:
+            return
+        if tqdm is None:
+            print(f"montecarlo: {initial}/{total} runs done, running the rest", file=sys.stderr)
+        else:
+            self._bar = tqdm(total=total, initial=initial, unit="run", desc="montecarlo")
+
+    def update(self, record: RunRecord) -> None:
+        self.done += 1
+        self.successes += record.success
+        if not self.enabled:
+            return
+        if self._bar is not None:
+            self._bar.set_postfix(consensus=self.successes, refresh=False)
+            self._bar.update(1)
+            return
+        now = time.monotonic()
+        step = max(1, self.total // 20)
+        if self.done == self.total or self.done % step == 0 or now - self._last > 2.0:
+            self._last = now
+            print(
+                f"montecarlo: {self.done}/{self.total} runs done ({self.successes} reached "
+                f"consensus in this session), {now - self._start:.1f} s",
+                file=sys.stderr,
+            )
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+def run_campaign(
+    scenario_or_path,
+    *,
+    runs: int,
+    workers: int = 1,
+    store=None,
+    campaign_seed: int | None = None,
+    run_function: Callable | None = None,
+    horizon: float | None = None,
+    progress: bool = True,
+    criterion: SuccessCriterion | None = None,
+    on_error: str = "raise",
+    confidence: float = 0.95,
+    interval_method: str = "clopper-pearson",
+    mp_context: str = "spawn",
+) -> CampaignSummary:
+    """Run runs ``0 .. runs-1`` of a campaign (those not already in ``store``) and summarize them.
+
+    Args:
+        scenario_or_path: a scenario dataclass (with ``seed`` and ``horizon`` fields), or a
+            YAML file path for :func:`drake_consensus.scenario.load_scenario`.
+        runs: number of runs (indices ``0 .. runs-1``), >= 1.
+        workers: worker processes (1: run in this process).
+        store: JSON Lines file to append to and resume from (None: keep nothing on disk).
+        campaign_seed: the campaign's seed; default ``scenario.seed``.
+        run_function: scenario -> result (see the module docstring); default
+            :func:`default_run_function` (``simulate``).
+        horizon: overrides ``scenario.horizon`` (seconds).
+        progress: show a progress bar (tqdm if importable, else lines on stderr).
+        criterion: the :class:`SuccessCriterion` (default tolerances 1e-3 rad, 1e-3 m).
+        on_error: ``"raise"`` (default: a run that raises stops the campaign, finished runs are
+            kept, that run is retried on resume) or ``"record"`` (store it as class "error").
+        confidence, interval_method: of the summary's confidence interval.
+        mp_context: multiprocessing start method, ``"spawn"`` (default) or ``"forkserver"``.
+
+    Returns:
+        The :class:`CampaignSummary` of run indices ``0 .. runs-1`` (stored and new ones).
+
+    Raises:
+        CampaignInterrupted: on KeyboardInterrupt, after terminating the workers.
+    """
+    runs = check_count(runs, "runs")
+    workers = check_count(workers, "workers")
+    check_choice(on_error, ("raise", "record"), "on_error")
+    check_choice(mp_context, ("spawn", "forkserver"), "mp_context")
+    check_choice(interval_method, INTERVAL_METHODS, "interval_method")
+    criterion = SuccessCriterion() if criterion is None else criterion
+    if not isinstance(criterion, SuccessCriterion):
+        raise ValueError(f"criterion must be a SuccessCriterion, got {criterion!r}")
+    run_function = default_run_function if run_function is None else run_function
+    if not callable(run_function):
+        raise ValueError(f"run_function must be callable, got {run_function!r}")
+
+    scenario = resolve_scenario(scenario_or_path, horizon)
+    if callable(getattr(scenario, "validate", None)):
+        scenario.validate()  # fail before the first run, not in a worker
+    replace_fields(scenario, seed=0)  # checks that the scenario has a seed field
+    if campaign_seed is None:
+        campaign_seed = scenario.seed
+    campaign_seed = check_campaign_seed(campaign_seed)
+    text = scenario_text(replace_fields(scenario, seed=0))
+    effective_horizon = getattr(scenario, "horizon", None)
+    header = {
+        "type": "header",
+        "format": STORE_FORMAT,
+        "scenario_sha256": hashlib.sha256(text.encode()).hexdigest(),
+        "campaign_seed": campaign_seed,
+        "horizon": None if effective_horizon is None else float(effective_horizon),
+        "criterion": criterion.to_dict(),
+        "run_function": qualified_name(run_function),
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "versions": versions(),
+        "scenario": text,
+    }
+    context = _RunContext(scenario, campaign_seed, run_function, criterion, on_error)
+    if workers > 1:
+        try:
+            pickle.dumps(context)
+        except Exception as error:
+            raise ValueError(
+                "with workers > 1 the scenario and run_function must be picklable (a module-level "
+                f"function, not a lambda or closure): {error}"
+            ) from error
+
+    backend = None if store is None else Store(Path(store))
+    try:
+        done: dict[int, RunRecord] = {}
+        if backend is not None:
+            stored_header, done = backend.read()
+            if stored_header is None:
+                backend.append(header)
+            else:
+                check_header(stored_header, header, backend.path)
+                header = stored_header
+        pending = [k for k in range(runs) if k not in done]
+        if backend is not None and pending:
+            backend.append(
+                {
+                    "type": "session",
+                    "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                    "versions": versions(),
+                    "workers": workers,
+                }
+            )
+
+        def finish(record: RunRecord) -> None:
+            if backend is not None:
+                backend.append(record.to_json())
+            done[record.run_index] = record
+            bar.update(record)
+
+        def summary() -> CampaignSummary:
+            kept = tuple(record for k, record in done.items() if k < runs)
+            return CampaignSummary(header, kept, confidence, interval_method)
+
+        bar = _Progress(runs, runs - len(pending), progress)
+        try:
+            _dispatch(context, pending, workers, mp_context, finish)
+        except KeyboardInterrupt as interrupt:
+            if backend is not None:
+                # The store is the record of what finished: a Ctrl-C that lands between
+                # writing a run and noting it in memory must not drop it from the summary.
+                done.update(backend.read()[1])
+            raise CampaignInterrupted(summary(), store) from interrupt
+        finally:
+            bar.close()
+        return summary()
+    finally:
+        if backend is not None:
+            backend.close()
+
+
+def _dispatch(context, pending: Sequence[int], workers, mp_context, finish) -> None:
+    if not pending:
+        return
+    workers = min(workers, len(pending))
+    if workers == 1:
+        for k in pending:
+            finish(_execute(context, k))
+        return
+    pool = multiprocessing.get_context(mp_context).Pool(
+        workers, initializer=_init_worker, initargs=(context,)
+    )
+    try:
+        for record in pool.imap_unordered(_worker_run, pending, chunksize=1):
+            finish(record)
+    except BaseException:
+        pool.terminate()
+        raise
+    else:
+        pool.close()
+    finally:
+        pool.join()
