@@ -1,24 +1,24 @@
 """Tests of drake_consensus.experiments: each experiment on tiny sizes, the table, reproduce."""
 
-import argparse
 import json
 import pickle
 
 import numpy as np
 import pytest
 
-from drake_consensus import experiments
+from drake_consensus import cli, experiments
 from drake_consensus.experiments import (
     EXPERIMENTS,
     PAPER,
     TraceRecordingRun,
-    add_reproduce_arguments,
+    counts_at,
     diagram_path,
     measure_decay_rate,
     reproduce,
-    reproduce_command,
 )
 from drake_consensus.montecarlo import SuccessCriterion
+from drake_consensus.results import SimulationResult
+from drake_consensus.scenario import load_scenario
 
 
 def _is_png(path) -> bool:
@@ -58,8 +58,6 @@ def test_diagram_path_finds_the_scenarios_and_names_missing_ones(tmp_path):
 
 
 def test_montecarlo_scenarios_match_the_paper_setup():
-    from drake_consensus.scenario import load_scenario
-
     for kind, rotations in (("haar", "haar"), ("ball", "ball")):
         for law in ("first_absolute", "first_relative"):
             s = load_scenario(diagram_path(f"montecarlo_{kind}_{law}"))
@@ -77,8 +75,8 @@ def test_counts_at_reads_the_traces_at_another_horizon():
     stalled = np.full_like(times, 2.0)
     rotation = np.stack([fast, slow, stalled])
     criterion = SuccessCriterion()
-    assert experiments._counts_at(times, rotation, rotation, criterion, 15.0) == 1
-    assert experiments._counts_at(times, rotation, rotation, criterion, 30.0) == 2
+    assert counts_at(times, rotation, rotation, criterion, 15.0) == 1
+    assert counts_at(times, rotation, rotation, criterion, 30.0) == 2
 
 
 def test_trace_recording_run_is_picklable_with_a_stable_repr(tmp_path):
@@ -90,8 +88,10 @@ def test_trace_recording_run_is_picklable_with_a_stable_repr(tmp_path):
 def test_reproduce_rejects_bad_arguments(tmp_path):
     with pytest.raises(ValueError, match=r"unknown experiment\(s\) \['fig9'\]"):
         reproduce(tmp_path, only=["fig9"], echo=False)
-    with pytest.raises(ValueError, match="workers must be a positive integer"):
+    with pytest.raises(ValueError, match="workers must be an integer >= 1, got 0"):
         reproduce(tmp_path, workers=0, echo=False)
+    with pytest.raises(ValueError, match=r"workers must be an integer >= 1, got 1\.5"):
+        reproduce(tmp_path, workers=1.5, echo=False)
 
 
 # -- experiments on tiny sizes ------------------------------------------------------------------
@@ -130,8 +130,6 @@ def test_exponential_rate_matches_the_linearisation_and_the_bound(tmp_path):
 
 
 def test_fig1_and_fig2_write_figures_and_data(tmp_path):
-    from drake_consensus.results import SimulationResult
-
     fig1 = experiments.run_fig1(tmp_path)
     fig2 = experiments.run_fig2(tmp_path)
     for name in ("fig1/fig1_first_absolute.png", "fig1/fig1_first_relative.png", "fig2/fig2.png"):
@@ -191,11 +189,8 @@ def test_dynamic_level_converges(tmp_path):
 
 
 def test_reproduce_command_quick_only(tmp_path, capsys):
-    parser = add_reproduce_arguments(argparse.ArgumentParser())
-    args = parser.parse_args(
-        ["--output", str(tmp_path), "--quick", "--workers", "1", "--only", "counterexample", "fig2"]
-    )
-    assert reproduce_command(args) == 0
+    argv = ["--output", str(tmp_path), "--quick", "--workers", "1"]
+    assert cli.main(["reproduce", *argv, "--only", "counterexample", "fig2"]) == 0
     table = capsys.readouterr().out
     assert "| counterexample |" in table and "| fig2 |" in table
     markdown = (tmp_path / "results.md").read_text()
@@ -207,10 +202,23 @@ def test_reproduce_command_quick_only(tmp_path, capsys):
     assert all(e["rows"] and e["files"] for e in payload["experiments"])
 
 
-def test_reproduce_arguments_defaults_and_choices():
-    parser = add_reproduce_arguments(argparse.ArgumentParser())
-    args = parser.parse_args([])
+def test_reproduce_arguments_defaults_and_choices(capsys):
+    parser = cli.build_parser()
+    args = parser.parse_args(["reproduce"])
     assert (args.output, args.quick, args.workers, args.only) == ("results", False, 2, None)
     assert set(EXPERIMENTS) >= {"fig1", "montecarlo_haar", "montecarlo_ball", "fig2"}
     with pytest.raises(SystemExit):
-        parser.parse_args(["--only", "fig9"])
+        parser.parse_args(["reproduce", "--only", "fig9"])
+    assert "invalid choice: 'fig9'" in capsys.readouterr().err
+
+
+def test_reproduce_command_exit_codes(tmp_path, monkeypatch, capsys):
+    assert cli.main(["reproduce", "--output", str(tmp_path), "--workers", "0"]) == 2
+    assert "workers must be an integer >= 1, got 0" in capsys.readouterr().err
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "reproduce", interrupted)
+    assert cli.main(["reproduce", "--output", str(tmp_path)]) == 130
+    assert "run the same command again to resume" in capsys.readouterr().err
