@@ -11,17 +11,23 @@ Subcommands:
   (:func:`drake_consensus.visualization.animate_result`, self-contained HTML);
 - ``draw SCENARIO.yaml [--output FILE.svg] [--max-depth N]``: the block diagram through
   Graphviz's ``dot`` (``.svg``, ``.png``, ``.pdf`` or ``.dot`` for the raw text);
-- ``montecarlo ...`` (:mod:`drake_consensus.montecarlo`) and ``reproduce ...``
-  (:mod:`drake_consensus.experiments`), imported lazily.
+- ``montecarlo SCENARIO.yaml [--runs N] [--workers K] [--output DIR] ...``: a Monte Carlo
+  campaign (:func:`drake_consensus.montecarlo.run_campaign`) with its store in
+  ``DIR/campaign.jsonl`` (resumed when run again), a table on stdout, ``summary.json`` and
+  ``histograms.png`` in DIR; exit 130 when interrupted (finished runs are kept);
+- ``reproduce [--output DIR] [--quick] [--workers K] [--only NAME ...]``: the paper's experiments
+  (:func:`drake_consensus.experiments.reproduce`); exit 130 when interrupted (campaign stores
+  resume).
 
-Exit codes: 0 success, 1 simulation/drawing failure, 2 bad input (invalid scenario, missing
-tool, unavailable subcommand).
+All argument parsing of the project is here; the library functions raise ``ValueError``, which
+becomes a one-line message. Exit codes: 0 success, 1 simulation/drawing failure, 2 bad input
+(invalid scenario or argument, missing tool), 130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
+import json
 import pathlib
 import re
 import shutil
@@ -29,22 +35,15 @@ import subprocess
 import sys
 import warnings
 
-__all__ = ["build_parser", "main"]
+from . import plotting
+from .build import build_diagram
+from .experiments import EXPERIMENTS, QUICK_RUNS, reproduce
+from .montecarlo import INTERVAL_METHODS, CampaignInterrupted, SuccessCriterion, run_campaign
+from .scenario import dump_scenario, load_scenario
+from .simulation import simulate
+from .visualization import animate_result
 
-_LAZY_COMMANDS = {
-    "montecarlo": (
-        "drake_consensus.montecarlo",
-        "add_montecarlo_arguments",
-        "montecarlo_command",
-        "Monte Carlo campaigns over seeds (success rates, resumable store)",
-    ),
-    "reproduce": (
-        "drake_consensus.experiments",
-        "add_reproduce_arguments",
-        "reproduce_command",
-        "reproduce the paper's experiments and figures",
-    ),
-}
+__all__ = ["build_parser", "main"]
 
 
 class _UsageError(Exception):
@@ -80,26 +79,102 @@ def _add_draw(subparsers):
     p.set_defaults(func=_draw_command)
 
 
-def _add_lazy(subparsers, name):
-    module_name, add_name, command_name, help_text = _LAZY_COMMANDS[name]
-    try:
-        module = importlib.import_module(module_name)
-        add = getattr(module, add_name)
-        command = getattr(module, command_name)
-    except (ImportError, AttributeError) as error:
-        reason = f"{module_name}.{add_name}/{command_name}: {error}"
-        p = subparsers.add_parser(name, help=f"{help_text} (not available yet)", add_help=False)
-        p.set_defaults(
-            func=lambda args, reason=reason, name=name: _unavailable(name, reason), placeholder=True
+def _add_workers(parser, default: int) -> None:
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=default,
+        metavar="K",
+        help=f"worker processes (default {default})",
+    )
+
+
+def _add_montecarlo(subparsers):
+    p = subparsers.add_parser(
+        "montecarlo", help="Monte Carlo campaigns over seeds (success rates, resumable store)"
+    )
+    p.add_argument("scenario", metavar="SCENARIO", help="scenario YAML file")
+    p.add_argument(
+        "--runs", type=int, default=100, metavar="N", help="number of runs (default 100)"
+    )
+    _add_workers(p, default=1)
+    p.add_argument(
+        "--output",
+        default="montecarlo",
+        metavar="DIR",
+        help="output directory for summary.json and histograms.png (default ./montecarlo)",
+    )
+    p.add_argument(
+        "--store",
+        default=None,
+        metavar="PATH",
+        help="JSON Lines store to append to / resume from (default DIR/campaign.jsonl)",
+    )
+    p.add_argument(
+        "--seed", type=int, default=None, help="campaign seed (default: the scenario's seed)"
+    )
+    p.add_argument(
+        "--horizon",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="override the scenario's horizon",
+    )
+    defaults = SuccessCriterion()
+    for what, metavar, unit, signal in (
+        ("rotation", "RAD", "rad", "max geodesic disagreement"),
+        ("translation", "M", "m", "translation disagreement"),
+    ):
+        default = getattr(defaults, f"{what}_tolerance")
+        p.add_argument(
+            f"--{what}-tolerance",
+            type=float,
+            default=default,
+            metavar=metavar,
+            help=f"consensus tolerance on the {signal} (default {default:g} {unit})",
         )
-        return
-    p = subparsers.add_parser(name, help=help_text)
-    add(p)
-    p.set_defaults(func=command)
+    p.add_argument(
+        "--confidence",
+        type=float,
+        default=0.95,
+        help="confidence level of the success-rate interval (default 0.95)",
+    )
+    p.add_argument(
+        "--interval",
+        choices=INTERVAL_METHODS,
+        default="clopper-pearson",
+        help="default interval method (default clopper-pearson)",
+    )
+    p.add_argument(
+        "--on-error",
+        choices=("raise", "record"),
+        default="raise",
+        help="a run that raises stops the campaign (raise) or is stored as class 'error' (record)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_montecarlo_command)
 
 
-def _unavailable(name, reason):
-    raise _UsageError(f"'{name}' is not available yet ({reason})")
+def _add_reproduce(subparsers):
+    p = subparsers.add_parser("reproduce", help="reproduce the paper's experiments and figures")
+    p.add_argument(
+        "--output", default="results", metavar="DIR", help="output folder (default results/)"
+    )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help=f"reduced sizes ({QUICK_RUNS} Monte Carlo runs instead of 1000, 10 instead of 100)",
+    )
+    _add_workers(p, default=2)
+    p.add_argument(
+        "--only",
+        nargs="+",
+        metavar="NAME",
+        choices=list(EXPERIMENTS),
+        default=None,
+        help=f"run only these experiments (of {', '.join(EXPERIMENTS)})",
+    )
+    p.set_defaults(func=_reproduce_command)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -112,14 +187,12 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers.required = True
     _add_run(subparsers)
     _add_draw(subparsers)
-    for name in _LAZY_COMMANDS:
-        _add_lazy(subparsers, name)
+    _add_montecarlo(subparsers)
+    _add_reproduce(subparsers)
     return parser
 
 
 def _load(path, overrides=None):
-    from .scenario import load_scenario
-
     if not pathlib.Path(path).is_file():
         raise _UsageError(f"{path}: scenario file not found")
     try:
@@ -129,10 +202,6 @@ def _load(path, overrides=None):
 
 
 def _run_command(args) -> int:
-    from . import plotting
-    from .scenario import dump_scenario
-    from .simulation import simulate
-
     overrides = {}
     if args.horizon is not None:
         overrides["horizon"] = float(args.horizon)
@@ -167,8 +236,6 @@ def _run_command(args) -> int:
         for name, fig in figures.items():
             written.append(plotting.save_figure(fig, output / f"{name}.png"))
     if args.meshcat is not None:
-        from .visualization import animate_result
-
         animate_result(result, args.meshcat)
         written.append(pathlib.Path(args.meshcat))
         print(f"wrote the Meshcat animation to {args.meshcat}")
@@ -196,8 +263,6 @@ def _short_class_names(dot_text: str) -> str:
 
 
 def _draw_command(args) -> int:
-    from .builders import build_diagram
-
     scenario = _load(args.scenario)
     if args.max_depth < 0:
         raise _UsageError(f"--max-depth must be >= 0, got {args.max_depth}")
@@ -238,12 +303,67 @@ def _draw_command(args) -> int:
     return 0
 
 
+def _montecarlo_command(args) -> int:
+    """Run the campaign, print its table, write summary.json and histograms.png.
+
+    Returns 0 on completion, 130 when interrupted (the finished runs are kept in the store).
+    """
+    output = pathlib.Path(args.output)
+    store = pathlib.Path(args.store) if args.store else output / "campaign.jsonl"
+    scenario = _load(args.scenario)
+    try:
+        criterion = SuccessCriterion(
+            rotation_tolerance=args.rotation_tolerance,
+            translation_tolerance=args.translation_tolerance,
+        )
+        summary = run_campaign(
+            scenario,
+            runs=args.runs,
+            workers=args.workers,
+            store=store,
+            campaign_seed=args.seed,
+            horizon=args.horizon,
+            progress=not args.no_progress,
+            criterion=criterion,
+            on_error=args.on_error,
+            confidence=args.confidence,
+            interval_method=args.interval,
+        )
+        status = 0
+    except CampaignInterrupted as interrupted:
+        print(f"montecarlo: {interrupted}", file=sys.stderr)
+        summary, status = interrupted.summary, 130
+    except ValueError as error:
+        raise _UsageError(str(error)) from None
+    print(summary.to_table())
+    output.mkdir(parents=True, exist_ok=True)
+    (output / "summary.json").write_text(json.dumps(summary.to_dict(), indent=2) + "\n")
+    summary.plot(output / "histograms.png")
+    print(
+        f"store: {store}\nsummary: {output / 'summary.json'}\n"
+        f"histograms: {output / 'histograms.png'}"
+    )
+    return status
+
+
+def _reproduce_command(args) -> int:
+    try:
+        reproduce(args.output, quick=args.quick, workers=args.workers, only=args.only)
+    except KeyboardInterrupt:
+        print(
+            "reproduce: interrupted; finished Monte Carlo runs are kept in the stores, run the "
+            "same command again to resume",
+            file=sys.stderr,
+        )
+        return 130
+    except ValueError as error:
+        raise _UsageError(str(error)) from None
+    return 0
+
+
 def main(argv=None) -> int:
     """Entry point of ``drake-consensus``; returns the exit code."""
-    parser = build_parser()
-    args, unknown = parser.parse_known_args(argv)
-    if unknown and not getattr(args, "placeholder", False):
-        parser.error(f"unrecognized arguments: {' '.join(unknown)}")
+    args = build_parser().parse_args(argv)
     try:
         code = args.func(args)
     except _UsageError as error:

@@ -69,25 +69,31 @@ def test_bad_input_exits_2(tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
     bad.write_text("graph: {kind: rnd}\n")
     assert cli.main(["run", str(bad), "-o", str(tmp_path / "o")]) == 2
-    assert "graph.kind: 'rnd' is not one of" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert err.startswith("drake-consensus run: error: ") and err.count("\n") == 1
+    assert "graph.kind" in err and "'rnd'" in err and "switching_random" in err
     assert cli.main(["run", str(tmp_path / "missing.yaml")]) == 2
     assert "scenario file not found" in capsys.readouterr().err
     assert cli.main(["draw", str(FIG1), "-o", str(tmp_path / "x.gif")]) == 2
     assert "unsupported format" in capsys.readouterr().err
 
 
-def test_unavailable_subcommand_exits_2(monkeypatch, capsys):
-    monkeypatch.setitem(
-        cli._LAZY_COMMANDS, "montecarlo", ("drake_consensus._no_such_module", "add", "cmd", "help")
-    )
-    assert cli.main(["montecarlo", "--anything"]) == 2
-    assert "'montecarlo' is not available yet" in capsys.readouterr().err
-
-
-def test_lazy_subcommands_are_registered():
+def test_every_subcommand_is_registered_with_its_arguments(capsys):
+    for name in ("run", "draw", "montecarlo", "reproduce"):
+        with pytest.raises(SystemExit) as exit_info:
+            cli.main([name, "--help"])
+        assert exit_info.value.code == 0
+        assert f"usage: drake-consensus {name}" in capsys.readouterr().out
     parser = cli.build_parser()
-    choices = next(a for a in parser._actions if a.dest == "command").choices
-    assert {"run", "draw", "montecarlo", "reproduce"} <= set(choices)
+    args = parser.parse_args(["montecarlo", "s.yaml"])
+    assert (args.runs, args.workers, args.output, args.store) == (100, 1, "montecarlo", None)
+    assert (args.rotation_tolerance, args.translation_tolerance) == (1e-3, 1e-3)
+    assert (args.interval, args.on_error, args.confidence) == ("clopper-pearson", "raise", 0.95)
+    with pytest.raises(SystemExit):
+        parser.parse_args(["montecarlo", "s.yaml", "--interval", "bayes"])
+    with pytest.raises(SystemExit):  # unknown options are argparse errors, not ignored
+        cli.main(["montecarlo", "s.yaml", "--anything"])
+    assert "unrecognized arguments: --anything" in capsys.readouterr().err
 
 
 def test_console_script_help():
@@ -95,4 +101,5 @@ def test_console_script_help():
     command = [str(exe)] if exe.exists() else [sys.executable, "-m", "drake_consensus.cli"]
     completed = subprocess.run([*command, "--help"], capture_output=True, text=True, check=False)
     assert completed.returncode == 0
-    assert "run" in completed.stdout and "draw" in completed.stdout
+    for name in ("run", "draw", "montecarlo", "reproduce"):
+        assert name in completed.stdout
