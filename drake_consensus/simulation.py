@@ -3,8 +3,9 @@
 ``simulate(scenario)`` validates the scenario first (so no bad input reaches a pydrake call that
 would end the process), applies the scenario's :class:`~drake_consensus.scenario.Integrator`
 through ``ApplySimulatorConfig`` and advances to slightly past the horizon, so that the periodic
-log sample at the horizon itself is recorded (``k * log_period`` may exceed the horizon by a
-rounding error; drake_cookbook §4). Samples past the horizon are dropped.
+log sample at the horizon itself is recorded: Drake's periodic events (the ``VectorLogSink``
+loggers publish periodically) fire at ``k * log_period``, which may exceed the horizon by a
+rounding error. Samples past the horizon are dropped.
 """
 
 from __future__ import annotations
@@ -13,50 +14,22 @@ import importlib.metadata
 import time
 
 import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from ._checks import check_positive
-from .builders import BuiltDiagram, build_diagram
-from .layout import unpack_poses
+from .build import BuiltDiagram, build_diagram
+from .layout import POSE_SIZE, TWIST_SIZE, unpack_poses
 from .results import SimulationResult
 from .scenario import Scenario, dump_scenario, load_scenario
 
-__all__ = ["describe_dynamic_law", "make_simulator", "simulate"]
+__all__ = ["make_simulator", "simulate"]
 
 HORIZON_SLACK = 1e-9
 """Relative slack past the horizon (a log sample at ``horizon (1 + slack)`` still counts)."""
 
 
-def describe_dynamic_law(law) -> str:
-    """A short label of a ``DynamicLawSpec``: ``"laws (19)+(20), sin, k = 3"``.
-
-    (18) has no gain; the gains ``k_i`` of (19) and (20) are shown once when every law has the
-    same one, else per law (``"laws (18)+(20), k = 3 in (20)"``).
-    """
-    parts, gains = [], []
-    if law.rotation == "absolute":
-        parts.append("(18)")
-    elif law.rotation == "relative":
-        parts.append("(19)")
-        gains.append(("(19)", law.rotation_gain))
-    if law.translation == "force":
-        parts.append("(20)")
-        gains.append(("(20)", law.translation_gain))
-    if not parts:
-        return "no torque or force"
-    text = ("laws " if len(parts) > 1 else "law ") + "+".join(parts)
-    if law.rotation == "relative":
-        text += f", {law.representation}"
-    if gains and len(gains) == len(parts) and len({k for _, k in gains}) == 1:
-        text += f", k = {gains[0][1]:g}"
-    elif gains:
-        text += ", " + ", ".join(f"k = {k:g} in {equation}" for equation, k in gains)
-    return text
-
-
 def make_simulator(built: BuiltDiagram, scenario: Scenario | None = None):
     """A ``Simulator`` of ``built.diagram`` configured with the scenario's integrator."""
-    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-
     scenario = scenario if scenario is not None else built.scenario
     simulator = Simulator(built.diagram)
     if scenario is not None:
@@ -118,14 +91,14 @@ def simulate(scenario_or_built, *, horizon: float | None = None) -> SimulationRe
     keep = times <= end_time
     data = np.array(pose_log.data(), copy=True)[:, keep]
     times = times[keep]
-    n = data.shape[0] // 12
+    n = data.shape[0] // POSE_SIZE
     poses = _poses_from_log(data, n)
 
     velocities = None
     for key in ("twists", "velocities"):
         if key in built.loggers:
             log = built.loggers[key].FindLog(context)
-            velocities = np.array(log.data(), copy=True)[:, keep].T.reshape(-1, n, 6)
+            velocities = np.array(log.data(), copy=True)[:, keep].T.reshape(-1, n, TWIST_SIZE)
             break
     measured = None
     if "measured_poses" in built.loggers:
@@ -153,17 +126,13 @@ def simulate(scenario_or_built, *, horizon: float | None = None) -> SimulationRe
         h = float(scenario.measurement.sampling_period)
         if h > 0:
             sample_times = h * np.arange(int(np.floor(horizon / h * (1 + 1e-12))) + 1)
-        if scenario.level == "kinematic":
-            describe = getattr(scenario.law, "describe", None)
-            law_text = describe() if callable(describe) else repr(scenario.law)
-        else:
-            law_text = describe_dynamic_law(scenario.dynamic.law)
+        law = scenario.law if scenario.level == "kinematic" else scenario.dynamic.law
         metadata.update(
             level=scenario.level,
             form=scenario.form,
             seed=scenario.seed,
             num_agents=scenario.num_agents,
-            law=law_text,
+            law=law.describe(),
             noise_seed=None if realization is None else realization.noise_seed,
         )
     return SimulationResult(

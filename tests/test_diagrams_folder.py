@@ -6,7 +6,7 @@ import warnings
 import numpy as np
 import pytest
 
-from drake_consensus.builders import build_diagram
+from drake_consensus.build import build_diagram
 from drake_consensus.scenario import ScenarioWarning, load_scenario
 from drake_consensus.simulation import simulate
 

@@ -1,7 +1,8 @@
 """Closed-loop behaviour of the dynamic level (the paper's Section 7) along simulated runs.
 
-Every run is the Drake diagram of ``build_dynamic_diagram`` (RigidBodyAgents, per-agent
-TorqueForceControllers); the checks use the logged poses and body velocities only:
+Every run is the Drake diagram that ``build.build_diagram`` makes of a dynamic scenario with
+explicit data (RigidBodyAgents, per-agent TorqueForceControllers, fixed graph), run by
+``simulation.simulate``; the checks use the logged poses and body velocities only:
 
 * error identities: with (18) ``d omega-bar_i/dt = -x_i - d_i omega-bar_i`` (5-point finite
   differences of the logged omega-bar); with (19) and (20) the closed forms
@@ -24,12 +25,12 @@ TorqueForceControllers); the checks use the logged poses and body velocities onl
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
 from drake_consensus import dynamic_laws as dl
-from drake_consensus.dynamic_builders import build_dynamic_diagram
 from drake_consensus.graphs import (
     centres,
     cycle_graph,
@@ -46,6 +47,16 @@ from drake_consensus.lie import (
     so3_exp,
     so3_log,
 )
+from drake_consensus.scenario import (
+    Dynamic,
+    Formation,
+    Graph,
+    Initial,
+    Integrator,
+    Scenario,
+    ScenarioWarning,
+)
+from drake_consensus.simulation import simulate
 
 J_AGENTS = np.array(
     [np.diag([1.0, 2.0, 3.0]), np.diag([2.0, 2.5, 1.5]), np.eye(3), np.diag([1.0, 1.2, 2.0])]
@@ -55,23 +66,31 @@ N = 4
 
 
 def _simulate(A, law, G0, xi0, T, *, period=0.1, accuracy=1e-8, formation=None):
-    diagram, handles = build_dynamic_diagram(
-        adjacency=A,
-        law=law,
-        inertias=J_AGENTS,
-        masses=M_AGENTS,
-        initial_poses=G0,
-        initial_velocities=xi0,
-        formation=formation,
+    """``(t, G, xi)`` logged every ``period`` of the closed loop (18)-(20) on the fixed A."""
+    scenario = Scenario(
+        num_agents=N,
+        level="dynamic",
+        horizon=T,
         log_period=period,
+        initial=Initial(
+            rotations="explicit",
+            translations="explicit",
+            poses=list(G0),
+            angular_velocities="explicit",
+            linear_velocities="explicit",
+            velocities=list(xi0),
+        ),
+        formation=Formation()
+        if formation is None
+        else Formation("explicit", poses=list(formation)),
+        graph=Graph(kind="fixed", adjacency=A),
+        integrator=Integrator(scheme="runge_kutta5", accuracy=accuracy, max_step=0.1),
+        dynamic=Dynamic(law=law, inertias=list(J_AGENTS), masses=list(M_AGENTS)),
     )
-    simulator = Simulator(diagram, handles.CreateInitializedContext(diagram))
-    config = SimulatorConfig(
-        integration_scheme="runge_kutta5", accuracy=accuracy, max_step_size=0.1
-    )
-    ApplySimulatorConfig(config, simulator)
-    simulator.AdvanceTo(T + 1e-9)
-    return handles.logs(simulator.get_context())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ScenarioWarning)  # some runs leave thm:4/thm:5's regions
+        result = simulate(scenario)
+    return result.times, result.poses, result.velocities
 
 
 def _strongly_connected():

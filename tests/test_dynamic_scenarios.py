@@ -27,11 +27,11 @@ from scipy.spatial.transform import Rotation
 
 from drake_consensus import cli, graphs, plotting
 from drake_consensus import dynamic_laws as dl
-from drake_consensus.builders import build_diagram
+from drake_consensus.build import build_diagram
 from drake_consensus.dynamic_laws import DynamicLawSpec
 from drake_consensus.results import SimulationResult
 from drake_consensus.scenario import ScenarioWarning, load_scenario, realize, region_warnings
-from drake_consensus.simulation import describe_dynamic_law, simulate
+from drake_consensus.simulation import simulate
 
 DIAGRAMS = pathlib.Path(__file__).resolve().parents[1] / "diagrams"
 DYNAMIC = sorted(DIAGRAMS.glob("dynamic_*.yaml"))
@@ -249,16 +249,15 @@ def test_cli_run_prints_the_thm4_warning(tmp_path, capsys):
 
 
 def test_describe_dynamic_law():
+    """The label of a result's metadata (and of ``drake-consensus run``) is the law's own."""
+    assert DynamicLawSpec("absolute", "force").describe() == "laws (18)+(20), k = 3 in (20)"
     assert (
-        describe_dynamic_law(DynamicLawSpec("absolute", "force")) == "laws (18)+(20), k = 3 in (20)"
-    )
-    assert (
-        describe_dynamic_law(DynamicLawSpec("relative", "none", "axis_angle", 2.0))
+        DynamicLawSpec("relative", "none", "axis_angle", 2.0).describe()
         == "law (19), axis_angle, k = 2"
     )
     spec = DynamicLawSpec("relative", "force", "sin", 2.0, 5.0)
-    assert describe_dynamic_law(spec) == "laws (19)+(20), sin, k = 2 in (19), k = 5 in (20)"
-    assert describe_dynamic_law(DynamicLawSpec("none", "none")) == "no torque or force"
+    assert spec.describe() == "laws (19)+(20), sin, k = 2 in (19), k = 5 in (20)"
+    assert DynamicLawSpec("none", "none").describe() == "no torque or force"
 
 
 BAD = [

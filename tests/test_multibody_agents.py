@@ -2,19 +2,35 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.primitives import Demultiplexer, LogVectorOutput
 
-from drake_consensus.dynamic_builders import AddRigidBodyAgents, build_dynamic_diagram
+from drake_consensus.build import build_diagram
+from drake_consensus.builders import (
+    AddMultibodyAgents,
+    AddPoseBus,
+    AddRigidBodyAgents,
+    AddVelocityBus,
+)
 from drake_consensus.dynamic_laws import DynamicLawSpec
 from drake_consensus.graphs import random_quasi_strongly_connected
 from drake_consensus.layout import pack_poses, unpack_poses
 from drake_consensus.lie import make_pose, random_rotations, so3_angle
+from drake_consensus.scenario import (
+    Dynamic,
+    Graph,
+    Initial,
+    Integrator,
+    Scenario,
+    ScenarioWarning,
+)
+from drake_consensus.simulation import simulate
 from drake_consensus.systems.multibody_agents import (
-    AddMultibodyAgents,
     BodyWrenchToSpatialForces,
     check_physical_inertia,
 )
@@ -70,16 +86,15 @@ def _run_open_loop(plant, T=5.0):
         builder.Connect(source.get_output_port(0), agents.get_wrenches_input_port())
         poses, velocities = agents.get_poses_output_port(), agents.get_velocities_output_port()
     else:
-        bodies, pose_mux, vel_mux = AddRigidBodyAgents(
+        bodies = AddRigidBodyAgents(
             builder=builder, inertias=J, masses=m, initial_poses=G0, initial_velocities=xi0
         )
-        from pydrake.systems.primitives import Demultiplexer
-
         demux = builder.AddSystem(Demultiplexer([6] * N))
         builder.Connect(source.get_output_port(0), demux.get_input_port(0))
         for i, body in enumerate(bodies):
             builder.Connect(demux.get_output_port(i), body.get_wrench_input_port())
-        poses, velocities = pose_mux.get_output_port(0), vel_mux.get_output_port(0)
+        poses = AddPoseBus(builder=builder, agents=bodies).get_output_port(0)
+        velocities = AddVelocityBus(builder=builder, agents=bodies).get_output_port(0)
     pose_log = LogVectorOutput(poses, builder, publish_period=0.5)
     vel_log = LogVectorOutput(velocities, builder, publish_period=0.5)
     diagram = builder.Build()
@@ -159,22 +174,33 @@ def test_closed_loop_is_the_same_on_both_plants(rotation):
     A = random_quasi_strongly_connected(N, np.random.default_rng(3))
     out = {}
     for plant in ["rigid_body", "multibody"]:
-        diagram, handles = build_dynamic_diagram(
-            adjacency=A,
-            law=DynamicLawSpec(rotation=rotation),
-            inertias=J,
-            masses=m,
-            initial_poses=G0,
-            initial_velocities=0.3 * xi0,
-            plant=plant,
+        scenario = Scenario(
+            num_agents=N,
+            level="dynamic",
+            horizon=3.0,
             log_period=0.25,
+            initial=Initial(
+                rotations="explicit",
+                translations="explicit",
+                poses=list(G0),
+                angular_velocities="explicit",
+                linear_velocities="explicit",
+                velocities=list(0.3 * xi0),
+            ),
+            graph=Graph(kind="fixed", adjacency=A),
+            integrator=Integrator(scheme="runge_kutta5", accuracy=1e-9, max_step=0.1),
+            dynamic=Dynamic(
+                law=DynamicLawSpec(rotation=rotation), inertias=list(J), masses=list(m), plant=plant
+            ),
         )
-        simulator = Simulator(diagram, handles.CreateInitializedContext(diagram))
-        _accurate(simulator, 1e-9)
-        simulator.AdvanceTo(3.0 + 1e-9)
-        out[plant] = handles.logs(simulator.get_context())
-    t, G_rb, xi_rb = out["rigid_body"]
-    _, G_mb, xi_mb = out["multibody"]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ScenarioWarning)  # Haar rotations: outside thm:5
+            built = build_diagram(scenario)
+        assert isinstance(built.handles["agents"], list) == (plant == "rigid_body")
+        out[plant] = simulate(built)
+    rigid_body, multibody = out["rigid_body"], out["multibody"]
+    t, G_rb, xi_rb = rigid_body.times, rigid_body.poses, rigid_body.velocities
+    G_mb, xi_mb = multibody.poses, multibody.velocities
     assert len(t) == 13
     np.testing.assert_allclose(G_mb, G_rb, atol=1e-6)
     np.testing.assert_allclose(xi_mb, xi_rb, atol=1e-6)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -11,13 +12,14 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from drake_consensus import graphs, laws, lie
+from drake_consensus.build import build_diagram
+from drake_consensus.builders import AddKinematicSwarm, AddSwarmConsensusController
 from drake_consensus.edges import EdgeList
 from drake_consensus.layout import pack_adjacency, pack_poses, unpack_poses
+from drake_consensus.scenario import Scenario, load_scenario, realize
 from drake_consensus.systems.consensus_controller import ConsensusController
 from drake_consensus.systems.kinematic_agent import KinematicAgent, SampledKinematicAgent
 from drake_consensus.systems.swarm import (
-    AddKinematicSwarm,
-    AddSwarmConsensusController,
     KinematicSwarm,
     SampledKinematicSwarm,
     SwarmConsensusController,
@@ -288,11 +290,10 @@ MEASUREMENTS = {
 }
 
 
-def _scenario_logs(scenario, build):
-    from drake_consensus.scenario import realize
-
-    scenario.validate()
-    built = build(scenario, realize(scenario, warn=False))
+def _scenario_logs(scenario, form):
+    """Every logged signal of ``scenario`` built by ``build_diagram`` in ``form``."""
+    scenario = dataclasses.replace(scenario, form=form)
+    built = build_diagram(scenario, realization=realize(scenario, warn=False))
     simulator = Simulator(built.diagram)
     ApplySimulatorConfig(scenario.integrator.to_simulator_config(), simulator)
     simulator.AdvanceTo(scenario.horizon + 1e-9)
@@ -303,18 +304,14 @@ def _scenario_logs(scenario, build):
 @pytest.mark.parametrize("measurement", list(MEASUREMENTS))
 def test_scenario_forms_agree(measurement):
     """Same scenario, same numbers: every logged signal of the two forms agrees bit for bit."""
-    from drake_consensus import builders
-    from drake_consensus.scenario import Scenario
-    from drake_consensus.systems.swarm import build_swarm_diagram
-
     scenario = Scenario(horizon=2.0, seed=11)
     scenario.graph.kind = "switching_random"
     scenario.formation.kind = "random"
     scenario.law = LAWS["(10)"] if "noise" in measurement else LAWS["(9)"]
     for key, value in MEASUREMENTS[measurement].items():
         setattr(scenario.measurement, key, value)
-    per_agent = _scenario_logs(scenario, builders._build_kinematic_per_agent)
-    swarm = _scenario_logs(scenario, build_swarm_diagram)
+    per_agent = _scenario_logs(scenario, "per_agent")
+    swarm = _scenario_logs(scenario, "swarm")
     assert per_agent.keys() == swarm.keys()
     for key in per_agent:
         assert per_agent[key].shape == swarm[key].shape, key
@@ -339,15 +336,11 @@ DIAGRAMS = [
 @pytest.mark.parametrize("path", DIAGRAMS, ids=[p.stem for p in DIAGRAMS])
 def test_every_experiment_in_diagrams_agrees_across_forms(path):
     """Same scenario, same numbers (first 3 s of each experiment; the full runs: bench/README)."""
-    from drake_consensus import builders
-    from drake_consensus.scenario import load_scenario
-    from drake_consensus.systems.swarm import build_swarm_diagram
-
     scenario = load_scenario(str(path))
     assert scenario.level == "kinematic"
     scenario.horizon = min(scenario.horizon, 3.0)
-    per_agent = _scenario_logs(scenario, builders._build_kinematic_per_agent)
-    swarm = _scenario_logs(scenario, build_swarm_diagram)
+    per_agent = _scenario_logs(scenario, "per_agent")
+    swarm = _scenario_logs(scenario, "swarm")
     assert per_agent.keys() == swarm.keys()
     for key in per_agent:
         assert per_agent[key].shape == swarm[key].shape, key

@@ -15,16 +15,15 @@ Kinematic level, swarm (vectorized) form: :class:`KinematicSwarm`,
 
 Dynamic level: :class:`RigidBodyAgent` (``wrench`` (6) -> ``pose`` (12), ``velocity`` (6)),
 :class:`TorqueForceController`, and Drake's MultibodyPlant as an alternative plant
-(:func:`AddMultibodyAgents`, :class:`BodyWrenchToSpatialForces`, :class:`MultibodyStateToBuses`).
+(:class:`BodyWrenchToSpatialForces`, :class:`MultibodyStateToBuses`; assembled by
+:func:`drake_consensus.builders.AddMultibodyAgents`).
 """
 
 from .consensus_controller import ConsensusController
 from .kinematic_agent import KinematicAgent, SampledKinematicAgent
 from .measurement import NOISE_MODELS, NoisyPoseSampler
 from .multibody_agents import (
-    AddMultibodyAgents,
     BodyWrenchToSpatialForces,
-    MultibodyAgents,
     MultibodyStateToBuses,
     check_physical_inertia,
 )
@@ -35,12 +34,10 @@ from .torque_force_controller import TorqueForceController
 
 __all__ = [
     "NOISE_MODELS",
-    "AddMultibodyAgents",
     "BodyWrenchToSpatialForces",
     "ConsensusController",
     "KinematicAgent",
     "KinematicSwarm",
-    "MultibodyAgents",
     "MultibodyStateToBuses",
     "NoisyPoseSampler",
     "RigidBodyAgent",

@@ -47,13 +47,9 @@ from ..lie import project_to_rotation, rotation_to_quaternion, se3_exp
 from .kinematic_agent import STATE_SIZE, kinematic_state_derivative, poses_from_kinematic_state
 
 __all__ = [
-    "AddKinematicSwarm",
-    "AddSampledKinematicSwarm",
-    "AddSwarmConsensusController",
     "KinematicSwarm",
     "SampledKinematicSwarm",
     "SwarmConsensusController",
-    "build_swarm_diagram",
     "kinematic_state_derivative",
     "poses_from_kinematic_state",
 ]
@@ -311,110 +307,3 @@ class SwarmConsensusController(LeafSystem):
             self._law, self._poses.Eval(context), self._edge_list.Eval(context), self._G_star
         )
         output.SetFromVector(xi.ravel())
-
-
-# -- builders ---------------------------------------------------------------------------------
-
-
-def AddKinematicSwarm(
-    *, builder, initial_poses, norm_stabilization: float = 1.0, name: str = "kinematic_swarm"
-) -> KinematicSwarm:
-    """Add a :class:`KinematicSwarm` (ports ``twists`` 6n -> ``poses`` 12n) to ``builder``."""
-    system = builder.AddSystem(
-        KinematicSwarm(initial_poses=initial_poses, norm_stabilization=norm_stabilization)
-    )
-    system.set_name(name)
-    return system
-
-
-def AddSampledKinematicSwarm(
-    *, builder, period, initial_poses, offset: float = 0.0, name: str = "sampled_kinematic_swarm"
-) -> SampledKinematicSwarm:
-    """Add a :class:`SampledKinematicSwarm` (``twists`` 6n -> ``poses`` 12n) to ``builder``."""
-    system = builder.AddSystem(
-        SampledKinematicSwarm(period=period, initial_poses=initial_poses, offset=offset)
-    )
-    system.set_name(name)
-    return system
-
-
-def AddSwarmConsensusController(
-    *, builder, law, num_agents, formation=None, name: str = "swarm_controller"
-) -> SwarmConsensusController:
-    """Add a :class:`SwarmConsensusController` (``poses``, ``adjacency`` -> ``twists``)."""
-    system = builder.AddSystem(
-        SwarmConsensusController(num_agents=num_agents, law=law, formation=formation)
-    )
-    system.set_name(name)
-    return system
-
-
-def build_swarm_diagram(scenario, realization):
-    """The kinematic closed loop of ``scenario`` in swarm form (``builders.BuiltDiagram``).
-
-    The body of ``builders._build_kinematic_swarm``: the same topology, measurement and logger
-    blocks as the per-agent form (``builders.AddSwitchingTopology``, ``AddMeasurement``,
-    ``AddLoggers``, same names and logger keys ``"poses"``, ``"twists"``,
-    ``"measured_poses"``), with one :class:`KinematicSwarm` (``plant``; or a
-    :class:`SampledKinematicSwarm` for ``measurement.exact_sampled_agents``) and one
-    :class:`SwarmConsensusController` (``controller``) in place of the per-agent blocks and
-    their multiplexers. ``handles`` has ``"plant"``, ``"controller"``, ``"topology"``,
-    ``"measurement"``, plus ``"agents" = [plant]``, ``"controllers" = [controller]`` and
-    ``"pose_bus" = plant``, ``"twist_bus" = controller`` (output port 0 of both is the bus).
-    ``scenario`` must be validated already and ``realization`` drawn from it.
-    """
-    from pydrake.systems.framework import DiagramBuilder
-
-    from .. import builders
-
-    n = scenario.num_agents
-    m = scenario.measurement
-    builder = DiagramBuilder()
-    if m.exact_sampled_agents:
-        plant = AddSampledKinematicSwarm(
-            builder=builder,
-            period=m.sampling_period,
-            initial_poses=realization.initial_poses,
-            name="swarm",
-        )
-    else:
-        plant = AddKinematicSwarm(
-            builder=builder, initial_poses=realization.initial_poses, name="swarm"
-        )
-    poses = plant.GetOutputPort("poses")
-    topology = builders.AddSwitchingTopology(builder=builder, schedule=realization.schedule)
-    measurement = builders.AddMeasurement(
-        builder=builder,
-        poses_port=poses,
-        **builders._measurement_settings(scenario, realization),
-    )
-    controller = AddSwarmConsensusController(
-        builder=builder,
-        law=scenario.law,
-        num_agents=n,
-        formation=realization.formation,
-        name="controller",
-    )
-    builder.Connect(measurement.get_output_port(0), controller.GetInputPort("poses"))
-    builder.Connect(topology.GetOutputPort("adjacency"), controller.GetInputPort("adjacency"))
-    builder.Connect(controller.GetOutputPort("twists"), plant.GetInputPort("twists"))
-    loggers = builders.AddLoggers(
-        builder=builder,
-        log_period=scenario.log_period,
-        poses=poses,
-        twists=controller.GetOutputPort("twists"),
-        measured_poses=measurement.get_output_port(0) if m.sampling_period > 0 else None,
-    )
-    diagram = builder.Build()
-    diagram.set_name(scenario.name)
-    handles = dict(
-        plant=plant,
-        controller=controller,
-        topology=topology,
-        measurement=measurement,
-        agents=[plant],
-        controllers=[controller],
-        pose_bus=plant,
-        twist_bus=controller,
-    )
-    return builders.BuiltDiagram(diagram, realization, loggers, handles, scenario)

@@ -1,0 +1,323 @@
+"""Scenario -> Drake diagram: :func:`build_diagram` and its one return shape, :class:`BuiltDiagram`.
+
+``build_diagram(scenario)`` validates the scenario, draws its realization (unless given) and
+assembles the closed loop from the ``Add*`` blocks of :mod:`drake_consensus.builders`, in one
+of four forms:
+
+- kinematic, ``form: per_agent``: one ``KinematicAgent`` (or ``SampledKinematicAgent``) and one
+  ``ConsensusController`` per agent, the pose and twist buses, topology and measurement;
+- kinematic, ``form: swarm``: one ``KinematicSwarm`` (or ``SampledKinematicSwarm``) and one
+  ``SwarmConsensusController`` for all agents, the same topology and measurement blocks; both
+  kinematic forms integrate the same ODE and agree bit for bit (docs/architecture.md, "Forms");
+- dynamic, ``dynamic.plant: rigid_body``: one ``RigidBodyAgent`` and one
+  ``TorqueForceController`` per agent (fixed graph, no topology block), pose and velocity buses;
+- dynamic, ``dynamic.plant: multibody``: the free bodies of one MultibodyPlant
+  (:class:`~drake_consensus.builders.MultibodyAgents`) in place of the rigid-body agents.
+
+One logger rule for every form: a periodic ``VectorLogSink`` per logged signal, added by
+:func:`~drake_consensus.builders.AddLoggers`, keyed by the signal and named ``<key>_logger``:
+``"poses"`` (the true pose bus, 12 n) always; ``"twists"`` (6 n, the controllers' body
+twists) and, with sampled measurements, ``"measured_poses"`` (12 n) on the kinematic level;
+``"velocities"`` (6 n, body twists ``[omega; v]``) on the dynamic level.
+
+The scenario's validation makes the rule checks (the swarm form is kinematic only; the dynamic
+level uses fixed graphs); this module trusts a validated scenario.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+
+from pydrake.systems.framework import DiagramBuilder
+
+from .builders import (
+    AddConsensusControllers,
+    AddKinematicAgents,
+    AddKinematicSwarm,
+    AddLoggers,
+    AddMeasurement,
+    AddMultibodyAgents,
+    AddPoseBus,
+    AddRigidBodyAgents,
+    AddSampledKinematicSwarm,
+    AddSwarmConsensusController,
+    AddSwitchingTopology,
+    AddTorqueForceControllers,
+    AddTwistBus,
+    AddVelocityBus,
+    AddWrenchBus,
+)
+from .scenario import Realization, Scenario, realize
+
+__all__ = ["BuiltDiagram", "build_diagram"]
+
+
+@dataclasses.dataclass
+class BuiltDiagram:
+    """A built scenario diagram with what is needed to simulate it and read the logs.
+
+    Attributes:
+        diagram: the Drake ``Diagram`` (named after the scenario).
+        realization: the drawn initial conditions, formation, graph signal and noise seed.
+        loggers: ``VectorLogSink`` by signal key (``"poses"``, ``"twists"``,
+            ``"measured_poses"``, ``"velocities"``; the sink of key k is named ``k_logger``).
+        handles: the added systems by role. Every form: ``"agents"`` and ``"controllers"``
+            (lists; the swarm form's are one-element lists, the multibody form's ``"agents"``
+            is the :class:`~drake_consensus.builders.MultibodyAgents` handle). Kinematic forms:
+            ``"topology"``, ``"measurement"``, ``"pose_bus"``, ``"twist_bus"`` (output port 0 of
+            the last two is the bus); swarm also ``"plant"``, ``"controller"``. Dynamic:
+            ``"pose_bus"``, ``"velocity_bus"`` (rigid_body) or ``"plant"``, ``"wrench_bus"``
+            (multibody).
+        scenario: the (validated) scenario, or None when built by hand.
+        set_initial_state: optional ``f(root_context)`` writing initial conditions that are not
+            model values (MultibodyPlant velocities); :func:`simulation.simulate` calls it.
+    """
+
+    diagram: typing.Any
+    realization: Realization | None
+    loggers: dict
+    handles: dict
+    scenario: Scenario | None = None
+    set_initial_state: typing.Callable | None = None
+
+
+def build_diagram(scenario: Scenario, *, realization: Realization | None = None) -> BuiltDiagram:
+    """Build the closed-loop diagram of ``scenario`` (validated first) in its level's form.
+
+    ``realization`` defaults to ``scenario.realize(scenario)`` (pass one to reuse its draws; it
+    must be drawn for ``scenario``'s number of agents and level).
+    """
+    if not isinstance(scenario, Scenario):
+        raise ValueError(f"scenario must be a scenario.Scenario, got {type(scenario).__name__}")
+    scenario.validate()
+    if realization is None:
+        realization = realize(scenario)
+    elif not isinstance(realization, Realization):
+        raise ValueError(
+            f"realization must be a scenario.Realization, got {type(realization).__name__}"
+        )
+    if realization.num_agents != scenario.num_agents:
+        raise ValueError(
+            f"realization has {realization.num_agents} agents, but the scenario's num_agents "
+            f"is {scenario.num_agents}"
+        )
+    if scenario.level == "kinematic":
+        if scenario.form == "swarm":
+            return _build_kinematic_swarm(scenario, realization)
+        return _build_kinematic_per_agent(scenario, realization)
+    if realization.inertias is None or realization.masses is None:
+        raise ValueError(
+            "realization has no inertias and masses (drawn for a kinematic scenario?); the "
+            "dynamic level needs realize(scenario) of a level: dynamic scenario"
+        )
+    if scenario.dynamic.plant == "multibody":
+        return _build_dynamic_multibody(scenario, realization)
+    return _build_dynamic_rigid_body(scenario, realization)
+
+
+# -- shared pieces ----------------------------------------------------------------------------
+
+
+def _finish(builder, scenario, realization, handles, set_initial_state=None, **logged):
+    """Add the loggers of the ``logged`` ports (the one logger rule), build, name the diagram."""
+    loggers = AddLoggers(builder=builder, log_period=scenario.log_period, **logged)
+    diagram = builder.Build()
+    diagram.set_name(scenario.name)
+    return BuiltDiagram(diagram, realization, loggers, handles, scenario, set_initial_state)
+
+
+def _measurement_settings(scenario: Scenario, realization: Realization) -> dict:
+    """Keyword arguments of ``AddMeasurement`` for the scenario's ``measurement:`` block.
+
+    With ``exact_sampled_agents`` the agents' outputs are already sampled: noise-free, the
+    measurement is a pass-through; noisy, the sampler samples at mid-period ``t_k + h/2``,
+    where the agents already hold ``G[k + 1]``, so the controllers see ``G[k]`` (plus noise)
+    at ``t_k`` without the extra sample of delay a sampler at the same instants would add.
+    """
+    m = scenario.measurement
+    h = float(m.sampling_period)
+    settings = dict(
+        num_agents=scenario.num_agents,
+        sampling_period=h,
+        noise=m.noise,
+        magnitude=m.magnitude,
+        translation_magnitude=m.translation_magnitude,
+        seed=realization.noise_seed,
+    )
+    if m.exact_sampled_agents:
+        noisy = m.noise != "none" or m.translation_magnitude > 0
+        if noisy:
+            settings["offset"] = h / 2  # the agents hold G[k+1] on (t_k, t_{k+1}]: no delay
+        else:
+            settings["sampling_period"] = 0.0  # the agents' outputs are already sampled
+    return settings
+
+
+def _add_topology_and_measurement(builder, scenario, realization, poses_port):
+    """The kinematic forms' graph source and the measurement of the true pose bus."""
+    topology = AddSwitchingTopology(builder=builder, schedule=realization.schedule)
+    measurement = AddMeasurement(
+        builder=builder, poses_port=poses_port, **_measurement_settings(scenario, realization)
+    )
+    return topology, measurement
+
+
+def _measured_poses_port(scenario, measurement):
+    """The measured pose bus when it is sampled (logged as ``"measured_poses"``), else None."""
+    return measurement.get_output_port(0) if scenario.measurement.sampling_period > 0 else None
+
+
+# -- the four forms ---------------------------------------------------------------------------
+
+
+def _build_kinematic_per_agent(scenario: Scenario, realization: Realization) -> BuiltDiagram:
+    m = scenario.measurement
+    builder = DiagramBuilder()
+    agents = AddKinematicAgents(
+        builder=builder,
+        initial_poses=realization.initial_poses,
+        sampled_period=m.sampling_period if m.exact_sampled_agents else None,
+    )
+    pose_bus = AddPoseBus(builder=builder, agents=agents)
+    poses = pose_bus.get_output_port(0)
+    topology, measurement = _add_topology_and_measurement(builder, scenario, realization, poses)
+    controllers = AddConsensusControllers(
+        builder=builder,
+        law=scenario.law,
+        num_agents=scenario.num_agents,
+        formation=realization.formation,
+        poses_port=measurement.get_output_port(0),
+        adjacency_port=topology.GetOutputPort("adjacency"),
+        agents=agents,
+    )
+    twist_bus = AddTwistBus(builder=builder, controllers=controllers)
+    handles = dict(
+        agents=agents,
+        controllers=controllers,
+        topology=topology,
+        measurement=measurement,
+        pose_bus=pose_bus,
+        twist_bus=twist_bus,
+    )
+    return _finish(
+        builder,
+        scenario,
+        realization,
+        handles,
+        poses=poses,
+        twists=twist_bus.get_output_port(0),
+        measured_poses=_measured_poses_port(scenario, measurement),
+    )
+
+
+def _build_kinematic_swarm(scenario: Scenario, realization: Realization) -> BuiltDiagram:
+    m = scenario.measurement
+    builder = DiagramBuilder()
+    if m.exact_sampled_agents:
+        plant = AddSampledKinematicSwarm(
+            builder=builder,
+            period=m.sampling_period,
+            initial_poses=realization.initial_poses,
+            name="swarm",
+        )
+    else:
+        plant = AddKinematicSwarm(
+            builder=builder, initial_poses=realization.initial_poses, name="swarm"
+        )
+    poses = plant.GetOutputPort("poses")
+    topology, measurement = _add_topology_and_measurement(builder, scenario, realization, poses)
+    controller = AddSwarmConsensusController(
+        builder=builder,
+        law=scenario.law,
+        num_agents=scenario.num_agents,
+        formation=realization.formation,
+        poses_port=measurement.get_output_port(0),
+        adjacency_port=topology.GetOutputPort("adjacency"),
+        plant=plant,
+        name="controller",
+    )
+    handles = dict(
+        agents=[plant],
+        controllers=[controller],
+        topology=topology,
+        measurement=measurement,
+        pose_bus=plant,
+        twist_bus=controller,
+        plant=plant,
+        controller=controller,
+    )
+    return _finish(
+        builder,
+        scenario,
+        realization,
+        handles,
+        poses=poses,
+        twists=controller.GetOutputPort("twists"),
+        measured_poses=_measured_poses_port(scenario, measurement),
+    )
+
+
+def _add_torque_force_controllers(
+    builder, scenario, realization, poses_port, velocities_port, agents=None
+):
+    """The dynamic forms' controllers on the fixed graph ``A(0)`` with the realization's model."""
+    return AddTorqueForceControllers(
+        builder=builder,
+        adjacency=realization.initial_adjacency,
+        law=scenario.dynamic.law,
+        inertias=realization.inertias,
+        masses=realization.masses,
+        formation=realization.formation,
+        poses_port=poses_port,
+        velocities_port=velocities_port,
+        agents=agents,
+    )
+
+
+def _build_dynamic_rigid_body(scenario: Scenario, realization: Realization) -> BuiltDiagram:
+    builder = DiagramBuilder()
+    agents = AddRigidBodyAgents(
+        builder=builder,
+        inertias=realization.inertias,
+        masses=realization.masses,
+        initial_poses=realization.initial_poses,
+        initial_velocities=realization.initial_velocities,
+    )
+    pose_bus = AddPoseBus(builder=builder, agents=agents)
+    velocity_bus = AddVelocityBus(builder=builder, agents=agents)
+    poses, velocities = pose_bus.get_output_port(0), velocity_bus.get_output_port(0)
+    controllers = _add_torque_force_controllers(
+        builder, scenario, realization, poses, velocities, agents=agents
+    )
+    handles = dict(
+        agents=agents, controllers=controllers, pose_bus=pose_bus, velocity_bus=velocity_bus
+    )
+    return _finish(builder, scenario, realization, handles, poses=poses, velocities=velocities)
+
+
+def _build_dynamic_multibody(scenario: Scenario, realization: Realization) -> BuiltDiagram:
+    builder = DiagramBuilder()
+    agents = AddMultibodyAgents(
+        builder=builder,
+        inertias=realization.inertias,
+        masses=realization.masses,
+        initial_poses=realization.initial_poses,
+        initial_velocities=realization.initial_velocities,
+    )
+    poses, velocities = agents.get_poses_output_port(), agents.get_velocities_output_port()
+    controllers = _add_torque_force_controllers(builder, scenario, realization, poses, velocities)
+    wrench_bus = AddWrenchBus(builder=builder, controllers=controllers)
+    builder.Connect(wrench_bus.get_output_port(0), agents.get_wrenches_input_port())
+    handles = dict(
+        agents=agents, controllers=controllers, plant=agents.plant, wrench_bus=wrench_bus
+    )
+    return _finish(
+        builder,
+        scenario,
+        realization,
+        handles,
+        set_initial_state=agents.SetInitialState,
+        poses=poses,
+        velocities=velocities,
+    )
