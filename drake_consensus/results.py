@@ -47,7 +47,14 @@ _CHUNK_ENTRIES = 4_000_000
 
 
 def _inverse(G: np.ndarray) -> np.ndarray:
-    """Inverse of homogeneous matrices ``(..., 4, 4)`` as ``[[R^T, -R^T T], [0, 1]]``."""
+    """Inverse of homogeneous matrices ``(..., 4, 4)`` as ``[[R^T, -R^T T], [0, 1]]``.
+
+    The maths of ``lie.se3_inverse(G, check=False)``, kept as the metrics' batched path:
+    ``lie``'s matmul took 25 % longer on the ``(m, n (n - 1))`` stacks of
+    :meth:`SimulationResult.formation_error` (m = 2001 samples, n = 5 agents: 2.25 ms against
+    1.78 ms) and rounds differently in the last bit, so with this einsum the published metrics
+    (disagreements down to 1e-16) stay exactly as they were.
+    """
     R = G[..., :3, :3]
     Rt = np.swapaxes(R, -1, -2)
     out = np.zeros_like(G)
@@ -63,9 +70,21 @@ def _chunks(m: int, per_step: int):
         yield slice(start, min(m, start + step))
 
 
-def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
-    i, j = np.triu_indices(n, k=1)
-    return i, j
+def _max_over_pairs(values: np.ndarray, i, j, entries: int, distance) -> np.ndarray:
+    """``max_k distance(values[t, i[k]], values[t, j[k]])`` for each time t, ``(m,)``.
+
+    ``values`` is a time series ``(m, n, ...)``; ``distance(a, b)`` maps two ``(steps, P, ...)``
+    stacks of the pairs to ``(steps, P)``; ``entries`` is the number of floats per pair of one
+    temporary, to chunk over time. Zero without pairs (one agent).
+    """
+    m = values.shape[0]
+    if len(i) == 0:
+        return np.zeros(m)
+    out = np.empty(m)
+    for sl in _chunks(m, entries * len(i)):
+        chunk = values[sl]
+        out[sl] = distance(chunk[:, i], chunk[:, j]).max(axis=1)
+    return out
 
 
 @dataclasses.dataclass(eq=False)
@@ -194,44 +213,30 @@ class SimulationResult:
     def max_geodesic_disagreement(self) -> np.ndarray:
         """``max_{i,j} d(R~_i, R~_j)`` ``(m,)`` [rad], exact over all pairs ``i < j``."""
         R = self.formation_coordinates()[..., :3, :3]
-        m, n = R.shape[:2]
-        if n < 2:
-            return np.zeros(m)
-        i, j = _pairs(n)
-        out = np.empty(m)
-        for sl in _chunks(m, 9 * i.size):
-            Rs = R[sl]
-            relative = np.swapaxes(Rs[:, i], -1, -2) @ Rs[:, j]
-            out[sl] = so3_angle(relative, check=False).max(axis=1)
-        return out
+        i, j = np.triu_indices(self.num_agents, k=1)
+        return _max_over_pairs(
+            R, i, j, 9, lambda Ri, Rj: so3_angle(np.swapaxes(Ri, -1, -2) @ Rj, check=False)
+        )
 
     def translation_disagreement(self) -> np.ndarray:
         """``max_{i,j} ||T~_i - T~_j||`` ``(m,)`` [m] (formation coordinates)."""
         T = self.formation_coordinates()[..., :3, 3]
-        m, n = T.shape[:2]
-        if n < 2:
-            return np.zeros(m)
-        i, j = _pairs(n)
-        out = np.empty(m)
-        for sl in _chunks(m, 3 * i.size):
-            out[sl] = np.linalg.norm(T[sl][:, i] - T[sl][:, j], axis=-1).max(axis=1)
-        return out
+        i, j = np.triu_indices(self.num_agents, k=1)
+        return _max_over_pairs(T, i, j, 3, lambda Ti, Tj: np.linalg.norm(Ti - Tj, axis=-1))
 
     def formation_error(self) -> np.ndarray:
         """``max_{i,j} ||G_i^-1 G_j - G_i*^-1 G_j*||_F`` ``(m,)`` (consensus: ``G* = I``)."""
-        G = self.poses
-        m, n = G.shape[:2]
-        if n < 2:
-            return np.zeros(m)
+        n = self.num_agents
         G_star = np.broadcast_to(np.eye(4), (n, 4, 4)) if self.formation is None else self.formation
         i, j = np.nonzero(~np.eye(n, dtype=bool))
         desired = _inverse(G_star)[i] @ G_star[j]  # (P, 4, 4)
-        out = np.empty(m)
-        for sl in _chunks(m, 16 * i.size):
-            Gi = _inverse(G[sl][:, i])
-            actual = Gi @ G[sl][:, j]
-            out[sl] = np.linalg.norm(actual - desired, axis=(-2, -1)).max(axis=1)
-        return out
+        return _max_over_pairs(
+            self.poses,
+            i,
+            j,
+            16,
+            lambda Gi, Gj: np.linalg.norm(_inverse(Gi) @ Gj - desired, axis=(-2, -1)),
+        )
 
     def rotation_vectors(self) -> np.ndarray:
         """Axis-angle vectors ``x~_i(t) = so3_log(R~_i(t))`` ``(m, n, 3)`` [rad], ``|x~_i| <= pi``.

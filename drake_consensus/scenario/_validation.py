@@ -105,24 +105,13 @@ def validate_initial(initial, *, num_agents: int, path: str = "initial") -> None
     check_choice(initial.frame, FRAMES, f"{path}.frame")
     if initial.rotations == "ball":
         _angle(initial.max_angle, f"{path}.max_angle")
-    if "explicit" in (initial.rotations, initial.translations):
-        _pose_list(initial.poses, num_agents, f"{path}.poses")
-    elif initial.poses:
-        raise ValueError(
-            f"{path}.poses: given, but neither {path}.rotations nor {path}.translations is "
-            "'explicit' (set one of them to 'explicit' or remove the poses)"
-        )
+    _explicit(initial, path, ("rotations", "translations"), "poses", _pose_list, num_agents)
     check_choice(initial.angular_velocities, VELOCITY_KINDS, f"{path}.angular_velocities")
     check_choice(initial.linear_velocities, VELOCITY_KINDS, f"{path}.linear_velocities")
     check_nonnegative(initial.angular_velocity_scale, f"{path}.angular_velocity_scale")
     check_nonnegative(initial.linear_velocity_scale, f"{path}.linear_velocity_scale")
-    if "explicit" in (initial.angular_velocities, initial.linear_velocities):
-        _twist_list(initial.velocities, num_agents, f"{path}.velocities")
-    elif initial.velocities:
-        raise ValueError(
-            f"{path}.velocities: given, but neither {path}.angular_velocities nor "
-            f"{path}.linear_velocities is 'explicit'"
-        )
+    kinds = ("angular_velocities", "linear_velocities")
+    _explicit(initial, path, kinds, "velocities", _twist_list, num_agents)
 
 
 def validate_formation(formation, *, num_agents: int, path: str = "formation") -> None:
@@ -130,10 +119,7 @@ def validate_formation(formation, *, num_agents: int, path: str = "formation") -
     check_choice(formation.kind, FORMATION_KINDS, f"{path}.kind")
     if formation.kind == "random":
         _angle(formation.max_angle, f"{path}.max_angle")
-    if formation.kind == "explicit":
-        _pose_list(formation.poses, num_agents, f"{path}.poses")
-    elif formation.poses:
-        raise ValueError(f"{path}.poses: given, but {path}.kind is not 'explicit'")
+    _explicit(formation, path, ("kind",), "poses", _pose_list, num_agents)
 
 
 def validate_law(law, path: str = "law") -> None:
@@ -288,6 +274,20 @@ def _angle(value, path: str) -> float:
 def _count(items, n: int, path: str, what: str) -> None:
     if len(items) != n:
         raise ValueError(f"{path} must hold {n} {what} (one per agent), got {len(items)}")
+
+
+def _explicit(block, path: str, kinds: tuple, key: str, check, n: int) -> None:
+    """``block.<key>`` (a list, one entry per agent) is checked when one of the ``kinds`` keys
+    is ``'explicit'``, and must be empty otherwise."""
+    if any(getattr(block, kind) == "explicit" for kind in kinds):
+        check(getattr(block, key), n, f"{path}.{key}")
+    elif getattr(block, key):
+        names = [f"{path}.{kind}" for kind in kinds]
+        which = f"{names[0]} is not" if len(names) == 1 else f"neither {' nor '.join(names)} is"
+        raise ValueError(
+            f"{path}.{key}: given, but {which} 'explicit' (set "
+            f"{'it' if len(names) == 1 else 'one of them'} to 'explicit' or remove the {key})"
+        )
 
 
 def _pose_list(poses, n: int, path: str) -> np.ndarray:
