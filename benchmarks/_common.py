@@ -11,16 +11,18 @@ import datetime
 import os
 import platform
 import time
+from importlib.metadata import PackageNotFoundError, version
 
 import numpy as np
+import scipy
+
+from drake_consensus.build import build_diagram
+from drake_consensus.layout import unpack_poses
+from drake_consensus.simulation import make_simulator, simulate
 
 
 def machine_info() -> str:
     """Date, nproc, CPU model, Python, numpy, scipy and Drake versions (one line each)."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    import scipy
-
     model = "?"
     try:
         with open("/proc/cpuinfo") as f:
@@ -47,18 +49,8 @@ def machine_info() -> str:
 
 
 def build(scenario):
-    """``builders.build_diagram`` (swarm form through ``systems.swarm.build_swarm_diagram``)."""
-    from drake_consensus import builders
-    from drake_consensus.scenario import realize
-    from drake_consensus.systems.swarm import build_swarm_diagram
-
-    scenario.validate()
-    if scenario.form == "swarm":
-        try:
-            return builders.build_diagram(scenario)
-        except NotImplementedError:  # builders' hook not wired yet: the same function
-            return build_swarm_diagram(scenario, realize(scenario, warn=False))
-    return builders.build_diagram(scenario)
+    """``build.build_diagram(scenario)`` (both kinematic forms, validated first)."""
+    return build_diagram(scenario)
 
 
 def with_form(scenario, form: str):
@@ -79,9 +71,6 @@ class Timing:
 
 def time_simulation(scenario, horizon: float | None = None) -> Timing:
     """Build the scenario's diagram, then simulate it to ``horizon``; wall times of each."""
-    from drake_consensus.layout import unpack_poses
-    from drake_consensus.simulation import make_simulator
-
     horizon = scenario.horizon if horizon is None else horizon
     start = time.perf_counter()
     built = build(scenario)
@@ -117,6 +106,4 @@ def table(headers, rows) -> str:
 
 def run_built(scenario):
     """Monte Carlo run function: ``simulation.simulate`` of :func:`build` (picklable)."""
-    from drake_consensus.simulation import simulate
-
     return simulate(build(scenario))

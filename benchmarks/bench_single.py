@@ -33,6 +33,7 @@ import numpy as np
 from _common import machine_info, table, time_simulation, with_form
 from scipy.integrate import solve_ivp
 
+from drake_consensus.lie import rotation_to_quaternion
 from drake_consensus.scenario import Scenario, realize
 
 
@@ -82,8 +83,6 @@ def plain_rhs(t, y, A, degrees, lam):
 
 
 def time_plain(scenario, max_step=None, fixed_step=None):
-    from drake_consensus.lie import rotation_to_quaternion
-
     r = realize(scenario, warn=False)
     A = r.initial_adjacency
     G0 = r.initial_poses
