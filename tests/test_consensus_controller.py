@@ -156,36 +156,24 @@ def test_no_neighbours_gives_zero_twist(row):
     np.testing.assert_array_equal(evaluate(dut, layout.pack_poses(G), A), np.zeros(6))
 
 
-class CountingController(ConsensusController):
-    """Counts the derivations of the edge list (the cache entry's calc)."""
-
-    def __init__(self, **kwargs):
-        self.derivations = 0
-        super().__init__(**kwargs)
-
-    def _CalcNeighbourhood(self, context, value):
-        self.derivations += 1
-        super()._CalcNeighbourhood(context, value)
-
-
 def test_edge_list_is_derived_only_when_the_adjacency_changes():
     G, _, A = problem(seed=15)
-    dut = CountingController(agent_index=0, num_agents=N, law=laws.LawSpec())
+    dut = ConsensusController(agent_index=0, num_agents=N, law=laws.LawSpec())
     context = dut.CreateDefaultContext()
     dut.get_poses_input_port().FixValue(context, layout.pack_poses(G))
     dut.get_adjacency_input_port().FixValue(context, A.ravel())
     first = dut.get_twist_output_port().Eval(context).copy()
-    assert dut.derivations == 1
+    assert dut.num_edge_list_derivations == 1
     G2 = G @ lie.se3_exp(0.1 * np.ones(6))
     dut.get_poses_input_port().FixValue(context, layout.pack_poses(G2))
     second = dut.get_twist_output_port().Eval(context).copy()
-    assert dut.derivations == 1, "a pose change re-derived the edge list"
+    assert dut.num_edge_list_derivations == 1, "a pose change re-derived the edge list"
     assert np.abs(first - second).max() > 1e-6, "the twist did not follow the poses"
     A2 = A.copy()
     A2[0, :] = 1.0
     dut.get_adjacency_input_port().FixValue(context, A2.ravel())
     third = dut.get_twist_output_port().Eval(context)
-    assert dut.derivations == 2
+    assert dut.num_edge_list_derivations == 2
     expected = laws.evaluate_law(laws.LawSpec(), G2, EdgeList.from_adjacency(A2))[0]
     np.testing.assert_allclose(third, expected, atol=1e-13)
 
@@ -201,7 +189,7 @@ def test_edge_list_is_derived_only_at_switching_events_in_a_diagram():
     for i in range(N):
         agent = builder.AddSystem(KinematicAgent(initial_pose=G0[i]))
         controller = builder.AddSystem(
-            CountingController(agent_index=i, num_agents=N, law=laws.LawSpec())
+            ConsensusController(agent_index=i, num_agents=N, law=laws.LawSpec())
         )
         builder.Connect(topology.get_adjacency_output_port(), controller.get_adjacency_input_port())
         builder.Connect(mux.get_output_port(), controller.get_poses_input_port())
@@ -214,7 +202,9 @@ def test_edge_list_is_derived_only_at_switching_events_in_a_diagram():
     assert steps > 20
     for controller in controllers:
         # At most: the first evaluation, the initialization event, 5 switches.
-        assert controller.derivations <= 2 + schedule.num_switches, controller.derivations
+        assert controller.num_edge_list_derivations <= 2 + schedule.num_switches, (
+            controller.num_edge_list_derivations
+        )
 
 
 def test_law_and_formation_are_copied():

@@ -13,10 +13,92 @@ from .._checks import check_count, check_instance, check_weights
 from ..edges import EdgeList
 from ..layout import POSE_SIZE, TWIST_SIZE, unpack_adjacency
 
-__all__ = ["ConsensusController"]
+__all__ = ["ConsensusController", "KinematicLawController"]
 
 
-class ConsensusController(LeafSystem):
+class KinematicLawController(LeafSystem):
+    """The input side both kinematic controllers share (:class:`ConsensusController`, one agent,
+    and ``swarm.SwarmConsensusController``, all agents).
+
+    Declares the input ports ``poses`` (12 n, the measured pose bus) and ``adjacency``
+    (n * n, ``A(t).ravel()``, rows are receivers), keeps a validated copy of the law and the
+    read-only formation, and holds the :class:`~drake_consensus.edges.EdgeList` the law is
+    evaluated over in a cache entry whose only prerequisite is the ``adjacency`` input: it is
+    re-derived (checked: finite, ``a_ij >= 0``) only when the graph changes, counted in
+    :attr:`num_edge_list_derivations`. Subclasses choose the edges (:meth:`_derive_edges`) and
+    declare the output port.
+
+    Args:
+        num_agents: n >= 1.
+        law: a :class:`~drake_consensus.laws.LawSpec` (validated here; a copy is kept).
+        formation: ``(n, 4, 4)`` desired poses ``G_i*`` in SE(3), or None for consensus.
+        description: the cache entry's description.
+    """
+
+    def __init__(self, *, num_agents: int, law: laws.LawSpec, formation, description: str):
+        super().__init__()
+        n = check_count(num_agents, "num_agents")
+        self._n = n
+        self._law = dataclasses.replace(check_instance(law, laws.LawSpec, "law")).validate()
+        self._G_star = laws.check_formation(formation, n)
+        self.num_edge_list_derivations = 0
+        self._poses_port = self.DeclareVectorInputPort(name="poses", size=POSE_SIZE * n)
+        self._adjacency_port = self.DeclareVectorInputPort(name="adjacency", size=n * n)
+        self._edge_list = self.DeclareCacheEntry(
+            description=description,
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(self._derive_edges(np.eye(n))),
+                calc=self._CalcEdgeList,
+            ),
+            prerequisites_of_calc={self._adjacency_port.ticket()},
+        )
+
+    @property
+    def num_agents(self) -> int:
+        """n."""
+        return self._n
+
+    @property
+    def law(self) -> laws.LawSpec:
+        """A copy of the (validated) law."""
+        return dataclasses.replace(self._law)
+
+    @property
+    def formation(self) -> np.ndarray | None:
+        """The desired poses ``G_star (n, 4, 4)`` (read-only), or None."""
+        return self._G_star
+
+    def get_poses_input_port(self):
+        """The ``poses`` input port (12 n)."""
+        return self._poses_port
+
+    def get_adjacency_input_port(self):
+        """The ``adjacency`` input port (n * n)."""
+        return self._adjacency_port
+
+    def EvalEdgeList(self, context) -> EdgeList:
+        """The cached :class:`~drake_consensus.edges.EdgeList` of the current ``adjacency``."""
+        return self._edge_list.Eval(context)
+
+    def _derive_edges(self, A: np.ndarray) -> EdgeList:
+        """The edges the law is evaluated over, of a checked adjacency ``A (n, n)``."""
+        return EdgeList.from_adjacency(A, check=False)
+
+    def _CalcEdgeList(self, context, value) -> None:
+        A = check_weights(
+            unpack_adjacency(self._adjacency_port.Eval(context), self._n), "adjacency input"
+        )
+        self.num_edge_list_derivations += 1
+        value.set_value(self._derive_edges(A))
+
+    def _EvalTwists(self, context) -> np.ndarray:
+        """``laws.evaluate_law_packed`` of the law over the cached edges, ``(n, 6)``."""
+        return laws.evaluate_law_packed(
+            self._law, self._poses_port.Eval(context), self._edge_list.Eval(context), self._G_star
+        )
+
+
+class ConsensusController(KinematicLawController):
     """The body twist of agent i from a kinematic law over its neighbours ``N_i(t)``.
 
     .. pydrake_system::
@@ -67,29 +149,19 @@ class ConsensusController(LeafSystem):
         law: laws.LawSpec,
         formation=None,
     ):
-        super().__init__()
         n = check_count(num_agents, "num_agents")
-        i = check_count(agent_index, "agent_index", minimum=0, upper=n)
-        self._law = dataclasses.replace(check_instance(law, laws.LawSpec, "law")).validate()
-        self._G_star = laws.check_formation(formation, n)
-        self._n = n
-        self._i = i
-
-        self._poses_port = self.DeclareVectorInputPort(name="poses", size=POSE_SIZE * n)
-        self._adjacency_port = self.DeclareVectorInputPort(name="adjacency", size=n * n)
-        self._neighbourhood = self.DeclareCacheEntry(
-            description=f"edges into agent {i} (row {i} of the adjacency)",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(self._derive_neighbourhood(np.eye(n))),
-                calc=self._CalcNeighbourhood,
-            ),
-            prerequisites_of_calc={self._adjacency_port.ticket()},
+        self._i = check_count(agent_index, "agent_index", minimum=0, upper=n)
+        super().__init__(
+            num_agents=n,
+            law=law,
+            formation=formation,
+            description=f"edges into agent {self._i} (row {self._i} of the adjacency)",
         )
         self._twist_port = self.DeclareVectorOutputPort(
             name="twist",
             size=TWIST_SIZE,
             calc=self._CalcTwist,
-            prerequisites_of_calc={self._poses_port.ticket(), self._neighbourhood.ticket()},
+            prerequisites_of_calc={self._poses_port.ticket(), self._edge_list.ticket()},
         )
 
     @property
@@ -97,49 +169,16 @@ class ConsensusController(LeafSystem):
         """i."""
         return self._i
 
-    @property
-    def num_agents(self) -> int:
-        """n."""
-        return self._n
-
-    @property
-    def law(self) -> laws.LawSpec:
-        """A copy of the law."""
-        return dataclasses.replace(self._law)
-
-    @property
-    def formation(self) -> np.ndarray | None:
-        """The desired poses ``G_star (n, 4, 4)`` (read-only), or None."""
-        return self._G_star
-
-    def get_poses_input_port(self):
-        """The ``poses`` input port (12 n)."""
-        return self._poses_port
-
-    def get_adjacency_input_port(self):
-        """The ``adjacency`` input port (n * n)."""
-        return self._adjacency_port
-
     def get_twist_output_port(self):
         """The ``twist`` output port (6)."""
         return self._twist_port
 
-    def _derive_neighbourhood(self, A: np.ndarray) -> EdgeList:
+    def _derive_edges(self, A: np.ndarray) -> EdgeList:
         return EdgeList.from_adjacency(A, check=False).neighbourhood(self._i)
 
-    def _CalcNeighbourhood(self, context, value) -> None:
-        A = check_weights(
-            unpack_adjacency(self._adjacency_port.Eval(context), self._n), "adjacency input"
-        )
-        value.set_value(self._derive_neighbourhood(A))
-
     def _CalcTwist(self, context, output) -> None:
-        edges = self._neighbourhood.Eval(context)
-        if edges.num_edges == 0:
+        if self._edge_list.Eval(context).num_edges == 0:
             output.SetFromVector(np.zeros(TWIST_SIZE))
             return
         # The bus is read in place; the law touches only agent i and its senders, O(deg_i).
-        xi = laws.evaluate_law_packed(
-            self._law, self._poses_port.Eval(context), edges, self._G_star
-        )
-        output.SetFromVector(xi[self._i])
+        output.SetFromVector(self._EvalTwists(context)[self._i])

@@ -21,29 +21,13 @@ scenario with ``form: swarm``; the switching-topology and measurement blocks are
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import (
-    BasicVector,
-    LeafSystem,
-    ValueProducer,
-)
+from pydrake.systems.framework import BasicVector, LeafSystem
 
-from .. import laws
-from .._checks import (
-    check_count,
-    check_instance,
-    check_nonnegative,
-    check_pose_stack,
-    check_poses,
-    check_positive,
-    check_weights,
-)
-from ..edges import EdgeList
+from .._checks import check_nonnegative, check_pose_stack, check_poses, check_positive
 from ..layout import POSE_SIZE, TWIST_SIZE, pack_poses, unpack_poses
 from ..lie import project_to_rotation, rotation_to_quaternion, se3_exp
+from .consensus_controller import KinematicLawController
 from .kinematic_agent import STATE_SIZE, kinematic_state_derivative, poses_from_kinematic_state
 
 __all__ = [
@@ -217,7 +201,7 @@ class SampledKinematicSwarm(LeafSystem):
         discrete_state.set_value(int(self._state_index), pack_poses(G_next))
 
 
-class SwarmConsensusController(LeafSystem):
+class SwarmConsensusController(KinematicLawController):
     """All agents' kinematic consensus (or formation) laws in one block, O(|E|) per evaluation.
 
     .. pydrake_system::
@@ -234,7 +218,9 @@ class SwarmConsensusController(LeafSystem):
     ``laws.evaluate_law(law, G, edges, G_star=formation)``, the twist ``[omega_i; v_i]`` of every
     agent in its body frame. The :class:`~edges.EdgeList` of the current graph is a cache
     entry (``edge_list``) whose only prerequisite is the ``adjacency`` input port: it is
-    re-derived only when the graph switches (counted in :attr:`num_edge_list_derivations`).
+    re-derived only when the graph switches (counted in :attr:`num_edge_list_derivations`);
+    the input side is that of the per-agent controller (``consensus_controller.
+    KinematicLawController``).
     Feed it from a :class:`SwitchingTopology` (``.Fixed(A)`` for a fixed graph): Drake's
     ``ConstantVectorSource`` declares its output with the default prerequisites, so the edge
     list would be re-derived at every evaluation (correct, but slower).
@@ -247,63 +233,23 @@ class SwarmConsensusController(LeafSystem):
     """
 
     def __init__(self, *, num_agents, law, formation=None):
-        super().__init__()
-        self.num_agents = n = check_count(num_agents, "num_agents")
-        self._law = dataclasses.replace(check_instance(law, laws.LawSpec, "law")).validate()
-        self._G_star = laws.check_formation(formation, n)
-        self.num_edge_list_derivations = 0
-        self._poses = self.DeclareVectorInputPort(name="poses", size=POSE_SIZE * n)
-        self._adjacency = self.DeclareVectorInputPort(name="adjacency", size=n * n)
-        self._edge_list = self.DeclareCacheEntry(
+        super().__init__(
+            num_agents=num_agents,
+            law=law,
+            formation=formation,
             description="edge list of the adjacency",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(EdgeList.from_adjacency(np.eye(n))),
-                calc=self._CalcEdgeList,
-            ),
-            prerequisites_of_calc={self._adjacency.ticket()},
         )
         self._twists = self.DeclareVectorOutputPort(
             name="twists",
-            size=TWIST_SIZE * n,
+            size=TWIST_SIZE * self.num_agents,
             calc=self._CalcTwists,
-            prerequisites_of_calc={self._poses.ticket(), self._edge_list.ticket()},
+            prerequisites_of_calc={self._poses_port.ticket(), self._edge_list.ticket()},
         )
-
-    @property
-    def law(self) -> laws.LawSpec:
-        """A copy of the (validated) law."""
-        return dataclasses.replace(self._law)
-
-    @property
-    def formation(self) -> np.ndarray | None:
-        """The desired poses ``G_star (n, 4, 4)`` (read-only), or None."""
-        return self._G_star
-
-    def get_poses_input_port(self):
-        """The ``poses`` input port (12 n)."""
-        return self._poses
-
-    def get_adjacency_input_port(self):
-        """The ``adjacency`` input port (n * n)."""
-        return self._adjacency
 
     def get_twists_output_port(self):
         """The ``twists`` output port (6 n)."""
         return self._twists
 
-    def _CalcEdgeList(self, context, value) -> None:
-        n = self.num_agents
-        A = check_weights(self._adjacency.Eval(context).reshape(n, n), "adjacency input")
-        self.num_edge_list_derivations += 1
-        value.set_value(EdgeList.from_adjacency(A, check=False))
-
-    def EvalEdgeList(self, context) -> EdgeList:
-        """The cached :class:`~edges.EdgeList` of the current ``adjacency`` input."""
-        return self._edge_list.Eval(context)
-
     def _CalcTwists(self, context, output) -> None:
         # The pose bus is read in place (laws.evaluate_law_packed), no (n, 4, 4) unpacking.
-        xi = laws.evaluate_law_packed(
-            self._law, self._poses.Eval(context), self._edge_list.Eval(context), self._G_star
-        )
-        output.SetFromVector(xi.ravel())
+        output.SetFromVector(self._EvalTwists(context).ravel())
