@@ -53,6 +53,7 @@ from ._checks import (
     check_trailing_shape,
 )
 from .edges import EdgeList
+from .graphs import check_adjacency
 from .layout import POSE_SIZE
 from .lie import cross, matvec, project_to_rotation, se3_inverse
 from .representations import REPRESENTATIONS, Representation, get_representation
@@ -403,34 +404,6 @@ def evaluate_law_packed(spec: LawSpec, poses, edges: EdgeList, G_star=None) -> n
 # ----------------------------------------------------------------------------------------------
 
 
-def _check_adjacency(A) -> np.ndarray:
-    try:
-        from .graphs import check_adjacency
-    except ImportError:  # pragma: no cover - graphs.py not available
-        return _fallback_check_adjacency(A)
-    return check_adjacency(A)
-
-
-def _fallback_check_adjacency(A, name: str = "A") -> np.ndarray:
-    """The checks of ``graphs.check_adjacency``: square, finite, a_ij >= 0, a_ii > 0."""
-    A = as_float_array(A, name)
-    if A.ndim != 2 or A.shape[0] != A.shape[1] or A.shape[0] == 0:
-        raise ValueError(f"{name} must be a square (n, n) adjacency matrix, got shape {A.shape}")
-    if np.any(A < 0):
-        i, j = np.argwhere(A < 0)[0]
-        raise ValueError(
-            f"{name} must have non-negative weights a_ij >= 0, but {name}[{i}, {j}] = {A[i, j]!r}"
-        )
-    diagonal = np.diagonal(A)
-    if np.any(diagonal <= 0):
-        i = int(np.flatnonzero(diagonal <= 0)[0])
-        raise ValueError(
-            f"{name} must have self-loops a_ii > 0 (the paper assumes i in N_i), but "
-            f"{name}[{i}, {i}] = {A[i, i]!r}"
-        )
-    return A
-
-
 def _edges_for(A, num_agents: int, what: str, check: bool) -> EdgeList:
     """An EdgeList of ``A`` (dense or EdgeList) for ``num_agents`` agents."""
     if isinstance(A, EdgeList):
@@ -440,7 +413,7 @@ def _edges_for(A, num_agents: int, what: str, check: bool) -> EdgeList:
             )
         return A
     if check:
-        A = _check_adjacency(A)
+        A = check_adjacency(A)
         if A.shape[0] != num_agents:
             raise ValueError(
                 f"A has shape {A.shape}, but {what} holds {num_agents} agents: expected "

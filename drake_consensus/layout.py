@@ -10,6 +10,7 @@ import numpy as np
 __all__ = [
     "POSE_SIZE",
     "TWIST_SIZE",
+    "WRENCH_SIZE",
     "pack_adjacency",
     "pack_poses",
     "unpack_adjacency",
@@ -21,6 +22,9 @@ POSE_SIZE = 12
 
 TWIST_SIZE = 6
 """Entries per agent on a twist port: the body twist ``[omega; v]`` (rad/s, m/s, body frame)."""
+
+WRENCH_SIZE = 6
+"""Entries per agent on a wrench port: the body wrench ``[tau; f]`` (N m, N, body frame)."""
 
 
 def pack_poses(G) -> np.ndarray:

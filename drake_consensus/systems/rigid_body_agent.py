@@ -7,10 +7,16 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from .._checks import as_float_array, check_nonnegative, check_poses, check_shape
 from ..dynamic_laws import check_inertia, check_masses
+from ..layout import POSE_SIZE, TWIST_SIZE, WRENCH_SIZE
 from ..lie import cross, make_pose, rotation_to_quaternion
 from .kinematic_agent import kinematic_state_derivative, poses_from_kinematic_state
 
 __all__ = ["RigidBodyAgent"]
+
+_KINEMATIC = np.array([0, 1, 2, 3, 7, 8, 9])
+"""Indices of ``[q_wxyz, T]`` in the 13-state (the kinematic agent's 7-state)."""
+_VELOCITY = np.array([4, 5, 6, 10, 11, 12])
+"""Indices of ``[omega; v]`` in the 13-state."""
 
 
 class RigidBodyAgent(LeafSystem):
@@ -71,13 +77,13 @@ class RigidBodyAgent(LeafSystem):
         check_shape(xi0, (6,), "initial_velocity")
         x0 = np.concatenate([rotation_to_quaternion(G0[:3, :3]), xi0[:3], G0[:3, 3], xi0[3:]])
         self.DeclareContinuousState(BasicVector(x0))
-        self._wrench = self.DeclareVectorInputPort("wrench", 6)
+        self._wrench = self.DeclareVectorInputPort("wrench", WRENCH_SIZE)
         state = {self.xc_ticket()}
         self._pose = self.DeclareVectorOutputPort(
-            "pose", 12, self._CalcPose, prerequisites_of_calc=state
+            "pose", POSE_SIZE, self._CalcPose, prerequisites_of_calc=state
         )
         self._velocity = self.DeclareVectorOutputPort(
-            "velocity", 6, self._CalcVelocity, prerequisites_of_calc=state
+            "velocity", TWIST_SIZE, self._CalcVelocity, prerequisites_of_calc=state
         )
 
     def get_wrench_input_port(self):
@@ -142,9 +148,3 @@ class RigidBodyAgent(LeafSystem):
         x_dot[4:7] = self._J_inv @ (tau_f[:3] - cross(omega, self._J @ omega))
         x_dot[10:13] = tau_f[3:] / self._m - cross(omega, v)
         derivatives.get_mutable_vector().SetFromVector(x_dot)
-
-
-_KINEMATIC = np.array([0, 1, 2, 3, 7, 8, 9])
-"""Indices of ``[q_wxyz, T]`` in the 13-state (the kinematic agent's 7-state)."""
-_VELOCITY = np.array([4, 5, 6, 10, 11, 12])
-"""Indices of ``[omega; v]`` in the 13-state."""

@@ -37,7 +37,8 @@ class SwitchingTopology(LeafSystem):
 
     Exact switching: the graph changes in a discrete-update event at exactly ``t_k``, so
     the simulator ends an integration step at ``t_k`` and integrates from ``t_k`` on with the
-    new graph (drake_cookbook §2). The events are
+    new graph (Drake's ``Simulator`` documentation: a step never passes the next timed event,
+    and timed events are handled before the step that starts at their time). The events are
 
     - when ``schedule.period`` is set (:meth:`SwitchingSchedule.periodic`) and the times equal
       Drake's sample times ``offset + k period`` to rounding: one periodic event with that

@@ -12,7 +12,7 @@ from ..dynamic_laws import DynamicLawSpec, check_inertia, check_masses, dynamic_
 from ..edges import EdgeList
 from ..graphs import check_adjacency
 from ..laws import check_formation
-from ..layout import POSE_SIZE, TWIST_SIZE, unpack_poses
+from ..layout import POSE_SIZE, TWIST_SIZE, WRENCH_SIZE, unpack_poses
 
 __all__ = ["TorqueForceController"]
 
@@ -89,7 +89,7 @@ class TorqueForceController(LeafSystem):
         self._poses = self.DeclareVectorInputPort(name="poses", size=POSE_SIZE * n)
         self._velocities = self.DeclareVectorInputPort(name="velocities", size=TWIST_SIZE * n)
         self._wrench = self.DeclareVectorOutputPort(
-            name="wrench", size=TWIST_SIZE, calc=self._CalcWrench
+            name="wrench", size=WRENCH_SIZE, calc=self._CalcWrench
         )
 
     @property
