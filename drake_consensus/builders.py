@@ -66,6 +66,7 @@ from .graphs import check_adjacency
 from .layout import POSE_SIZE, TWIST_SIZE
 from .lie import quaternion_to_rotation, rotation_to_quaternion
 from .systems.consensus_controller import ConsensusController
+from .systems.ensemble import KinematicEnsemble
 from .systems.kinematic_agent import KinematicAgent, SampledKinematicAgent
 from .systems.measurement import NoisyPoseSampler
 from .systems.multibody_agents import (
@@ -81,6 +82,7 @@ from .systems.torque_force_controller import TorqueForceController
 __all__ = [
     "AddConsensusControllers",
     "AddKinematicAgents",
+    "AddKinematicEnsemble",
     "AddKinematicSwarm",
     "AddLoggers",
     "AddMeasurement",
@@ -169,6 +171,18 @@ def _connect_pairwise(builder, sources, output_name: str, sinks, input_name: str
 def _check_agents(agents, n: int) -> None:
     if agents is not None and len(agents) != n:
         raise ValueError(f"agents must hold num_agents = {n} systems, got {len(agents)}")
+
+
+def _add_controllers(builder, controllers, inputs: dict, output: str, agents) -> list:
+    """Add per-agent ``controllers`` named ``controller_<i>``; connect each port of ``inputs``
+    (by input name, None skipped) to every controller and output ``output`` of controller i to
+    the input of the same name of ``agents[i]`` (when ``agents`` is given)."""
+    controllers = [_add(builder, c, f"controller_{i}") for i, c in enumerate(controllers)]
+    for input_name, port in inputs.items():
+        _connect_to_all(builder, port, controllers, input_name)
+    if agents is not None:
+        _connect_pairwise(builder, controllers, output, agents, output)
+    return controllers
 
 
 # -- agents -----------------------------------------------------------------------------------
@@ -521,18 +535,11 @@ def AddConsensusControllers(
     n = check_count(num_agents, "num_agents")
     _check_agents(agents, n)
     controllers = [
-        _add(
-            builder,
-            ConsensusController(agent_index=i, num_agents=n, law=law, formation=formation),
-            f"controller_{i}",
-        )
+        ConsensusController(agent_index=i, num_agents=n, law=law, formation=formation)
         for i in range(n)
     ]
-    _connect_to_all(builder, poses_port, controllers, "poses")
-    _connect_to_all(builder, adjacency_port, controllers, "adjacency")
-    if agents is not None:
-        _connect_pairwise(builder, controllers, "twist", agents, "twist")
-    return controllers
+    inputs = dict(poses=poses_port, adjacency=adjacency_port)
+    return _add_controllers(builder, controllers, inputs, "twist", agents)
 
 
 def AddSwarmConsensusController(
@@ -571,6 +578,49 @@ def AddSwarmConsensusController(
     return controller
 
 
+def AddKinematicEnsemble(
+    *,
+    builder,
+    law,
+    initial_poses,
+    edge_lists,
+    horizon: float,
+    log_period: float = 0.5,
+    formation=None,
+    stop_rule=None,
+    degrees=None,
+    name: str = "ensemble",
+) -> KinematicEnsemble:
+    """Add a :class:`KinematicEnsemble`: R independent closed-loop runs in one system.
+
+    Args:
+        builder: the ``DiagramBuilder``.
+        law: a ``laws.LawSpec``; initial_poses: ``(R, n, 4, 4)``; edge_lists: R ``EdgeList``.
+        horizon, log_period: [s], the log's span and period; formation: optional
+            ``(R, n, 4, 4)`` ``G_i*``; stop_rule, degrees: optional early stop
+            (``stopping.StopRule`` and each run's ``Delta``).
+        name: the system's name.
+
+    Returns:
+        The ensemble (outputs ``poses`` (12 R n) and ``disagreements`` (2 R)). Campaigns
+        simulate it alone (``montecarlo.simulate_ensemble``), which is cheaper than in a diagram.
+    """
+    return _add(
+        builder,
+        KinematicEnsemble(
+            law=law,
+            initial_poses=initial_poses,
+            edge_lists=edge_lists,
+            formation=formation,
+            horizon=horizon,
+            log_period=log_period,
+            stop_rule=stop_rule,
+            degrees=degrees,
+        ),
+        name,
+    )
+
+
 def AddTorqueForceControllers(
     *,
     builder,
@@ -607,26 +657,19 @@ def AddTorqueForceControllers(
     J = check_inertia(inertias, n, "inertias")
     m = check_masses(masses, n, "masses")
     controllers = [
-        _add(
-            builder,
-            TorqueForceController(
-                agent_index=i,
-                num_agents=n,
-                law=law,
-                inertia=J[i],
-                mass=m[i],
-                adjacency=A,
-                formation=formation,
-            ),
-            f"controller_{i}",
+        TorqueForceController(
+            agent_index=i,
+            num_agents=n,
+            law=law,
+            inertia=J[i],
+            mass=m[i],
+            adjacency=A,
+            formation=formation,
         )
         for i in range(n)
     ]
-    _connect_to_all(builder, poses_port, controllers, "poses")
-    _connect_to_all(builder, velocities_port, controllers, "velocities")
-    if agents is not None:
-        _connect_pairwise(builder, controllers, "wrench", agents, "wrench")
-    return controllers
+    inputs = dict(poses=poses_port, velocities=velocities_port)
+    return _add_controllers(builder, controllers, inputs, "wrench", agents)
 
 
 # -- loggers ----------------------------------------------------------------------------------

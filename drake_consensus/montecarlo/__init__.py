@@ -20,10 +20,21 @@ Guarantees:
 - **Safe to interrupt.** Ctrl-C (KeyboardInterrupt) terminates the worker pool, keeps every
   finished run and raises :class:`CampaignInterrupted` carrying the partial summary.
 
+- **One class per run, whichever path.** By default a campaign whose scenario allows it
+  (kinematic level, continuous measurement, a fixed graph per run) integrates chunks of up to
+  :data:`MAX_CHUNK` runs as ONE vectorized Drake system (:func:`simulate_ensemble`, the
+  *ensemble* path); every accepted integrator step meets every run's own error test, so each
+  run is integrated at least as accurately as alone, and the ensemble gives every run of the
+  paper's four campaigns the class the single path gives it (docs/early_stop.md). Runs of law
+  (10) whose success is decided stop early there (``early_stop``). ``path="single"`` runs one
+  simulation per run; :func:`replay_run` always does.
+
 Parallelism uses ``multiprocessing`` with the ``spawn`` context (pydrake objects are not
 picklable and Drake's ``MonteCarloSimulation`` is serial from Python): each worker builds its
-own diagrams from the pickled scenario dataclass; runs are dispatched with
-``imap_unordered(chunksize=1)``.
+own systems from the pickled scenario dataclass; chunks of runs (single runs on the single
+path) are dispatched with ``imap_unordered(chunksize=1)``. With ``scheduler="tcp://HOST:PORT"``
+the chunks go to the workers of a running Dask cluster instead (``pip install distributed``);
+the records stream into the same store from the calling process.
 
 A run function maps a scenario to a result with ``.times (m,)``,
 ``.max_geodesic_disagreement() (m,)`` (largest geodesic distance ``d(R~_i, R~_j)`` over agent
@@ -33,7 +44,9 @@ when ``workers > 1``.
 
 Modules (private; everything public is re-exported here): ``_seeds`` (per-run seeds, replay),
 ``_criteria`` (traces, criterion, classifier, run record), ``_statistics`` (intervals, summary),
-``_store`` (the JSON Lines store), ``_runner`` (:func:`run_campaign`, workers, Ctrl-C). The
+``_store`` (the JSON Lines store), ``_ensemble`` (:func:`simulate_ensemble`: many runs in one
+``Simulator``, the path choice, chunks), ``_dask`` (chunks on a Dask cluster), ``_runner``
+(:func:`run_campaign`, workers, Ctrl-C). The
 command line ``drake-consensus montecarlo`` is in :mod:`drake_consensus.cli`.
 """
 
@@ -45,6 +58,14 @@ from ._criteria import (
     classify_run,
     convergence_time,
     trace_from_result,
+)
+from ._ensemble import (
+    MAX_CHUNK,
+    PATHS,
+    EnsembleRun,
+    ensemble_supported,
+    simulate_ensemble,
+    stop_rule_for,
 )
 from ._runner import CampaignInterrupted, run_campaign
 from ._seeds import campaign_run_scenario, default_run_function, derive_seed, replay_run
@@ -59,10 +80,13 @@ from ._store import STORE_FORMAT, load_campaign
 __all__ = [
     "FAILURE_CLASSES",
     "INTERVAL_METHODS",
+    "MAX_CHUNK",
+    "PATHS",
     "STORE_FORMAT",
     "CampaignInterrupted",
     "CampaignSummary",
     "DisagreementTrace",
+    "EnsembleRun",
     "RunRecord",
     "SuccessCriterion",
     "campaign_run_scenario",
@@ -71,9 +95,12 @@ __all__ = [
     "convergence_time",
     "default_run_function",
     "derive_seed",
+    "ensemble_supported",
     "load_campaign",
     "replay_run",
     "run_campaign",
+    "simulate_ensemble",
+    "stop_rule_for",
     "trace_from_result",
     "wilson_interval",
 ]

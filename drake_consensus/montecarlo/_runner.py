@@ -1,4 +1,14 @@
-"""Running a campaign: the worker context, the process pool, progress and Ctrl-C."""
+"""Running a campaign: the worker context, the paths, local processes or Dask, progress, Ctrl-C.
+
+Two paths integrate the runs. The *single* path calls the run function once per run (one Drake
+``Simulator`` each). The *ensemble* path (``_ensemble.simulate_ensemble``) integrates a chunk of
+runs as one vectorized system with one ``Simulator``; :func:`run_campaign` takes it by default
+when the scenario allows it (kinematic level, continuous measurement, fixed graph per run) and
+the run function is ``simulate`` or has a ``record_trace(scenario, trace)`` method. Chunks go to
+local worker processes (``multiprocessing``, ``spawn``) or, with ``scheduler=``, to the workers
+of a running Dask cluster (``distributed``); either way the finished runs stream into the same
+store from this process only, so a chunk that is retried elsewhere cannot write a run twice.
+"""
 
 from __future__ import annotations
 
@@ -17,7 +27,9 @@ from typing import Any
 
 from .._checks import check_choice, check_count
 from ..provenance import versions
-from ._criteria import RunRecord, SuccessCriterion, trace_from_result
+from ._criteria import DisagreementTrace, RunRecord, SuccessCriterion, trace_from_result
+from ._dask import dispatch_dask, is_client
+from ._ensemble import PATHS, choose_path, plan_chunks, simulate_ensemble, stop_rule_for
 from ._seeds import (
     check_campaign_seed,
     default_run_function,
@@ -42,6 +54,8 @@ class _RunContext:
     run_function: Callable
     criterion: SuccessCriterion
     on_error: str
+    path: str = "single"
+    early_stop: bool = False
 
 
 def _execute(context: _RunContext, run_index: int) -> RunRecord:
@@ -93,6 +107,45 @@ def _execute(context: _RunContext, run_index: int) -> RunRecord:
     )
 
 
+def _execute_chunk(context: _RunContext, run_indices: Sequence[int]) -> list[RunRecord]:
+    """The records of ``run_indices`` on the context's path (one ensemble, or one by one).
+
+    An ensemble that raises is, with ``on_error="record"``, re-run on the single path, where
+    each run records its own error; with ``"raise"`` the error propagates.
+    """
+    run_indices = [int(k) for k in run_indices]
+    if context.path != "ensemble":
+        return [_execute(context, k) for k in run_indices]
+    seeds = [derive_seed(context.campaign_seed, k) for k in run_indices]
+    scenarios = [dataclasses.replace(context.scenario, seed=seed) for seed in seeds]
+    stop_rule = stop_rule_for(context.scenario, context.criterion) if context.early_stop else None
+    quiet = tuple(getattr(context.run_function, "ignored_warnings", ()))
+    start = time.perf_counter()
+    try:
+        runs = simulate_ensemble(scenarios, stop_rule=stop_rule, quiet_warnings=quiet)
+    except Exception as error:
+        if context.on_error == "raise":
+            error.add_note(
+                f"raised in the ensemble of Monte Carlo runs {run_indices[0]}..{run_indices[-1]}; "
+                "finished runs are kept in the store; pass path='single' to run them one by one"
+            )
+            raise
+        return [_execute(context, k) for k in run_indices]
+    wall_time = (time.perf_counter() - start) / len(run_indices)  # the chunk's share per run
+    record_trace = getattr(context.run_function, "record_trace", None)
+    records = []
+    for k, seed, scenario, run in zip(run_indices, seeds, scenarios, runs, strict=True):
+        trace = DisagreementTrace(run.times, run.rotation, run.translation)
+        if record_trace is not None:
+            record_trace(scenario, trace)
+        records.append(
+            RunRecord.from_trace(
+                k, seed, trace, context.criterion, wall_time, warnings=run.warnings
+            )
+        )
+    return records
+
+
 _WORKER_CONTEXT: _RunContext | None = None
 
 
@@ -102,9 +155,14 @@ def _init_worker(context: _RunContext) -> None:
     _WORKER_CONTEXT = context
 
 
-def _worker_run(run_index: int) -> RunRecord:
+def _worker_chunk(run_indices: Sequence[int]) -> list[RunRecord]:
     assert _WORKER_CONTEXT is not None
-    return _execute(_WORKER_CONTEXT, run_index)
+    return _execute_chunk(_WORKER_CONTEXT, run_indices)
+
+
+def run_chunk(context: _RunContext, run_indices: Sequence[int]) -> list[RunRecord]:
+    """A Dask task: the records of one chunk (module-level, so workers can unpickle it)."""
+    return _execute_chunk(context, run_indices)
 
 
 class CampaignInterrupted(KeyboardInterrupt):
@@ -172,6 +230,10 @@ def run_campaign(
     confidence: float = 0.95,
     interval_method: str = "clopper-pearson",
     mp_context: str = "spawn",
+    path: str = "auto",
+    early_stop: bool | str = "auto",
+    chunk_size: int | None = None,
+    scheduler=None,
 ) -> CampaignSummary:
     """Run runs ``0 .. runs-1`` of a campaign (those not already in ``store``) and summarize them.
 
@@ -191,6 +253,18 @@ def run_campaign(
             kept, that run is retried on resume) or ``"record"`` (store it as class "error").
         confidence, interval_method: of the summary's confidence interval.
         mp_context: multiprocessing start method, ``"spawn"`` (default) or ``"forkserver"``.
+        path: ``"auto"`` (default: the ensemble path when the scenario and run function allow
+            it, see the module docstring), ``"ensemble"`` (ValueError when not possible) or
+            ``"single"`` (one simulation per run, as :func:`replay_run`).
+        early_stop: on the ensemble path, freeze and stop runs whose success is decided
+            (``drake_consensus.stopping``, docs/early_stop.md; law (10) only): True, False, or
+            ``"auto"`` (default: True unless the run function records traces, which are meant
+            to cover the whole horizon). The class of every run is the same either way; the
+            record of a stopped run ends at its decision time (``final_time``).
+        chunk_size: runs per ensemble chunk (default: see ``_ensemble.plan_chunks``).
+        scheduler: None (local processes), or the address of a running Dask scheduler
+            (``"tcp://HOST:PORT"``) or a ``distributed.Client``: chunks then run on the
+            cluster's workers (``workers`` is ignored) and stream into the same store.
 
     Returns:
         The :class:`CampaignSummary` of run indices ``0 .. runs-1`` (stored and new ones).
@@ -200,6 +274,16 @@ def run_campaign(
     """
     runs = check_count(runs, "runs")
     workers = check_count(workers, "workers")
+    if chunk_size is not None:
+        chunk_size = check_count(chunk_size, "chunk_size")
+    if early_stop not in (True, False, "auto"):
+        raise ValueError(f"early_stop must be True, False or 'auto', got {early_stop!r}")
+    check_choice(path, PATHS, "path")
+    if scheduler is not None and not isinstance(scheduler, str) and not is_client(scheduler):
+        raise ValueError(
+            "scheduler must be None, a Dask scheduler address such as 'tcp://127.0.0.1:8786' or "
+            f"a distributed.Client, got {scheduler!r}"
+        )
     check_choice(on_error, ("raise", "record"), "on_error")
     check_choice(mp_context, ("spawn", "forkserver"), "mp_context")
     check_choice(interval_method, INTERVAL_METHODS, "interval_method")
@@ -231,8 +315,13 @@ def run_campaign(
         "versions": versions(),
         "scenario": text,
     }
-    context = _RunContext(scenario, campaign_seed, run_function, criterion, on_error)
-    if workers > 1:
+    chosen, _ = choose_path(scenario, run_function, path, default_run_function)
+    if early_stop == "auto":
+        early_stop = not callable(getattr(run_function, "record_trace", None))
+    context = _RunContext(
+        scenario, campaign_seed, run_function, criterion, on_error, chosen, bool(early_stop)
+    )
+    if workers > 1 or scheduler is not None:
         try:
             pickle.dumps(context)
         except Exception as error:
@@ -259,10 +348,15 @@ def run_campaign(
                     "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
                     "versions": versions(),
                     "workers": workers,
+                    "path": chosen,
+                    "early_stop": bool(early_stop) and chosen == "ensemble",
+                    "scheduler": None if scheduler is None else str(scheduler),
                 }
             )
 
         def finish(record: RunRecord) -> None:
+            if record.run_index in done:  # never twice (a chunk retried elsewhere)
+                return
             if backend is not None:
                 backend.append(record.to_json())
             done[record.run_index] = record
@@ -274,7 +368,10 @@ def run_campaign(
 
         bar = _Progress(runs, runs - len(pending), progress)
         try:
-            _dispatch(context, pending, workers, mp_context, finish)
+            if scheduler is None:
+                _dispatch(context, pending, workers, mp_context, finish, chunk_size)
+            else:
+                dispatch_dask(context, pending, scheduler, finish, chunk_size, run_chunk)
         except KeyboardInterrupt as interrupt:
             if backend is not None:
                 # The store is the record of what finished: a Ctrl-C that lands between
@@ -289,20 +386,26 @@ def run_campaign(
             backend.close()
 
 
-def _dispatch(context, pending: Sequence[int], workers, mp_context, finish) -> None:
+def _dispatch(context, pending: Sequence[int], workers, mp_context, finish, chunk_size) -> None:
     if not pending:
         return
-    workers = min(workers, len(pending))
+    if context.path == "ensemble":
+        chunks = plan_chunks(pending, workers, chunk_size)
+    else:
+        chunks = [[k] for k in pending]
+    workers = min(workers, len(chunks))
     if workers == 1:
-        for k in pending:
-            finish(_execute(context, k))
+        for chunk in chunks:
+            for record in _execute_chunk(context, chunk):
+                finish(record)
         return
     pool = multiprocessing.get_context(mp_context).Pool(
         workers, initializer=_init_worker, initargs=(context,)
     )
     try:
-        for record in pool.imap_unordered(_worker_run, pending, chunksize=1):
-            finish(record)
+        for records in pool.imap_unordered(_worker_chunk, chunks, chunksize=1):
+            for record in records:
+                finish(record)
     except BaseException:
         pool.terminate()
         raise
