@@ -2,12 +2,14 @@
 
 import dataclasses
 import math
+import re
 import warnings
 
 import numpy as np
 import pytest
 
 from drake_consensus import graphs
+from drake_consensus.dynamic_laws import INERTIA_SYMMETRY_TOLERANCE
 from drake_consensus.laws import LawSpec
 from drake_consensus.lie import make_pose, so3_angle
 from drake_consensus.scenario import (
@@ -20,6 +22,7 @@ from drake_consensus.scenario import (
     load_scenario,
     realize,
 )
+from drake_consensus.simulation import simulate
 
 
 def _quiet_realize(s):
@@ -357,3 +360,299 @@ def test_realization_carries_inertias_and_masses():
     np.testing.assert_array_equal(shared.masses, [1.0, 1.0])
     kinematic = realize(load_scenario("seed: 0"))
     assert kinematic.inertias is None and kinematic.masses is None
+
+
+def test_counts_accept_numpy_integers_and_reject_bools_and_floats():
+    s = Scenario(num_agents=np.int64(3), seed=np.int64(4))
+    assert s.validate() is s
+    r = _quiet_realize(s)
+    plain = _quiet_realize(Scenario(num_agents=3, seed=4))
+    np.testing.assert_array_equal(r.initial_poses, plain.initial_poses)
+    np.testing.assert_array_equal(r.initial_adjacency, plain.initial_adjacency)
+    with pytest.raises(ValueError, match=r"num_agents must be an integer >= 1, got True"):
+        Scenario(num_agents=True).validate()
+    with pytest.raises(ValueError, match=r"num_agents must be an integer >= 1, got 3.0"):
+        Scenario(num_agents=3.0).validate()
+    with pytest.raises(ValueError, match=r"seed must be an integer >= 0, got (np\.int64\()?-1"):
+        Scenario(seed=np.int64(-1)).validate()
+
+
+_EYE4 = "[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]"
+_ROW = "[[1, 0, 0], [0, 1, 0], [0, 0, 1]]"
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        # integrator
+        ("integrator: {accuracy: -1.0}", r"^integrator.accuracy must be a finite positive number"),
+        # initial
+        ("initial: {frame: world}", r"^initial.frame must be one of .*got 'world'"),
+        ("initial: {rotations: uniform}", r"^initial.rotations must be one of .*got 'uniform'"),
+        ("initial: {translations: sphere}", r"^initial.translations must be one of"),
+        ("initial: {angular_velocities: big}", r"^initial.angular_velocities must be one of"),
+        (
+            "initial: {linear_velocity_scale: -0.5}",
+            r"^initial.linear_velocity_scale must be a finite non-negative number, got -0.5",
+        ),
+        (
+            "num_agents: 2\ninitial: {angular_velocities: explicit, velocities: [[0, 0, 0]]}",
+            r"^initial.velocities must hold 2 twists .*got 1",
+        ),
+        (
+            "num_agents: 1\ninitial: {linear_velocities: explicit, velocities: [[0, 0, 0]]}",
+            r"^initial.velocities\[0\] must have 6 entries \[omega; v\], got shape \(3,\)",
+        ),
+        (
+            "num_agents: 1\ninitial: {velocities: [[0, 0, 0, 0, 0, 0]]}",
+            r"^initial.velocities: given, but neither initial.angular_velocities nor",
+        ),
+        (
+            "num_agents: 1\ninitial: {rotations: explicit, poses: [[[1, 0, 0, 0], [0, 1, 0, 0], "
+            "[0, 0, 1, 0], [0, 0, 1, 1]]]}",
+            r"^initial.poses\[0\] must have bottom row \[0, 0, 0, 1\]",
+        ),
+        # formation
+        (
+            "formation: {kind: random, max_angle: 0.0}",
+            r"^formation.max_angle must be a finite positive number, got 0.0",
+        ),
+        (
+            f"num_agents: 1\nformation: {{poses: [{_EYE4}]}}",
+            r"^formation.poses: given, but formation.kind is not 'explicit'",
+        ),
+        # law
+        ("law: {kind: third}", r"^law.kind must be one of .*got 'third'"),
+        ("law: {kind: second, translation: sideways}", r"^law.translation must be one of"),
+        # graph (+ agent signals)
+        (
+            f"num_agents: 3\ngraph: {{kind: schedule, adjacencies: [{_ROW}, [[1, 0], [0, 1]]]}}",
+            r"^graph.adjacencies\[1\] must have shape \(3, 3\) for 3 agents",
+        ),
+        (
+            f"num_agents: 3\ngraph: {{kind: schedule, adjacencies: [{_ROW}], signals: "
+            "[{times: [0.0], rows: [[1, 0, 0]]}]}",
+            r"^graph: kind 'schedule' needs exactly one of",
+        ),
+        (
+            "num_agents: 2\ngraph: {kind: schedule, signals: [{times: [0.0], rows: [[1, 0]]}]}",
+            r"^graph.signals must hold 2 signals \(one per agent\), got 1",
+        ),
+        (
+            "num_agents: 2\ngraph: {kind: schedule, signals: [{times: [0.0], rows: [[1, 0]]}, "
+            "{times: [0.5], rows: [[0, 1]]}]}",
+            r"^graph.signals\[1\].times must start at 0, got \[0.5\]",
+        ),
+        (
+            "num_agents: 2\ngraph: {kind: schedule, signals: [{times: [0.0, 0.5, 0.5], "
+            "rows: [[1, 0], [1, 1], [1, 0]]}, {times: [0.0], rows: [[0, 1]]}]}",
+            r"^graph.signals\[0\].times must be strictly increasing",
+        ),
+        (
+            "num_agents: 2\ngraph: {kind: schedule, signals: [{times: [0.0, 1.0], "
+            "rows: [[1, 0]]}, {times: [0.0], rows: [[0, 1]]}]}",
+            r"^graph.signals\[0\].rows must have shape \(2, 2\)",
+        ),
+        (
+            "num_agents: 2\ngraph: {kind: schedule, signals: [{times: [0.0], rows: [[1, -1]]}, "
+            "{times: [0.0], rows: [[0, 1]]}]}",
+            r"^graph.signals\[0\].rows must have non-negative weights",
+        ),
+        (
+            "num_agents: 2\ngraph: {kind: schedule, signals: [{times: [0.0], rows: [[1, 0]]}, "
+            "{times: [0.0, 1.0], rows: [[0, 1], [1, 0]]}]}",
+            r"^graph.signals\[1\].rows\[1\] must have the self-loop a_11 > 0, got 0.0",
+        ),
+        (
+            "num_agents: 1\ngraph: {kind: schedule, undirected: true, "
+            "signals: [{times: [0.0], rows: [[1]]}]}",
+            r"^graph.undirected: not supported with graph.signals",
+        ),
+        (
+            "num_agents: 1\ngraph: {kind: random, signals: [{times: [0.0], rows: [[1]]}]}",
+            r"^graph.signals: given, but graph.kind is not 'schedule'",
+        ),
+        # measurement
+        ("measurement: {magnitude: -0.1}", r"^measurement.magnitude must be a finite non-neg"),
+        (
+            "measurement: {translation_magnitude: .inf}",
+            r"^measurement.translation_magnitude must be a finite non-negative number",
+        ),
+        (
+            "level: dynamic\nmeasurement: {sampling_period: 0.1, exact_sampled_agents: true}",
+            r"^measurement.exact_sampled_agents: only on the kinematic level",
+        ),
+        # dynamic (+ the rules joining blocks)
+        ("level: dynamic\ndynamic: {plant: mujoco}", r"^dynamic.plant must be one of"),
+        (
+            "level: dynamic\ndynamic: {law: {rotation_gain: -2.0}}",
+            r"^dynamic.law.rotation_gain must be a finite positive number, got -2.0",
+        ),
+        (
+            "level: dynamic\nnum_agents: 3\ndynamic: {inertias: "
+            f"[{_ROW}, {_ROW}, [[1, 0.5, 0], [0, 1, 0], [0, 0, 1]]]}}",
+            r"^dynamic.inertias\[2\] must be a symmetric matrix",
+        ),
+        (
+            f"level: dynamic\nnum_agents: 2\ndynamic: {{inertias: [{_ROW}, [[1, 0], [0, 1]]]}}",
+            r"^dynamic.inertias\[1\] must be a \(3, 3\) inertia matrix, got shape \(2, 2\)",
+        ),
+        (
+            "level: dynamic\ndynamic: {inertia: [[1, 0, 0], [0, 1, 0], [0, 0, -1]]}",
+            r"^dynamic.inertia must be positive definite",
+        ),
+        (
+            "level: dynamic\nnum_agents: 2\ndynamic: {masses: [1.0, 2.0, 3.0]}",
+            r"^dynamic.masses must hold 2 masses \(one per agent\), got 3",
+        ),
+        ("level: dynamic\nnum_agents: 2\ndynamic: {masses: [1.0, 0.0]}", r"^dynamic.masses\[1\]"),
+        ("level: dynamic\nform: swarm", r"^form: 'swarm' is only available on the kinematic"),
+        (
+            f"level: dynamic\nnum_agents: 3\ngraph: {{kind: schedule, adjacencies: [{_ROW}]}}",
+            r"^graph.kind: 'schedule' switches, but the dynamic level supports fixed graphs only",
+        ),
+    ],
+)
+def test_each_block_names_its_key_path(text, match):
+    with pytest.raises(ValueError, match=match):
+        load_scenario(text)
+
+
+def test_blocks_edited_after_loading_are_validated_again():
+    s = load_scenario("num_agents: 3\ngraph: {kind: cycle}")
+    s.graph = Graph(kind="fixed", adjacency=np.ones((3, 3)) - np.eye(3))
+    with pytest.raises(ValueError, match=r"^graph.adjacency must have self-loops"):
+        s.validate()
+    s = load_scenario("num_agents: 3")
+    s.law = LawSpec(kind="second", representation="quaternion_like")
+    with pytest.raises(ValueError, match=r"^law.representation"):
+        realize(s)
+    s = load_scenario("num_agents: 3")
+    s.initial = Initial(rotations="ball", max_angle=math.pi + 1e-9)
+    with pytest.raises(ValueError, match=r"^initial.max_angle must be <= pi"):
+        s.validate()
+
+
+def _asymmetric_inertia(relative_asymmetry):
+    """A rigid body's inertia (max entry 3) with J[0, 1] - J[1, 0] = ``relative_asymmetry``
+    times the symmetry tolerance of ``dynamic_laws.check_inertia`` (relative to max |J|)."""
+    J = np.diag([2.0, 2.5, 3.0]) + 0.1 * (np.ones((3, 3)) - np.eye(3))
+    J[0, 1] += relative_asymmetry * INERTIA_SYMMETRY_TOLERANCE * 3.0
+    return J
+
+
+@pytest.mark.parametrize("plant", ["rigid_body", "multibody"])
+def test_a_scenario_that_validates_builds_at_the_symmetry_tolerance(plant):
+    """One symmetry tolerance: what validation accepts, the rigid-body systems accept."""
+    inside = _asymmetric_inertia(0.9)
+    assert not np.array_equal(inside, inside.T)
+    s = load_scenario(
+        f"level: dynamic\nnum_agents: 2\nhorizon: 0.05\ndynamic: {{plant: {plant}}}\n"
+        "initial: {rotations: identity}\ngraph: {kind: complete}",
+        {"dynamic.inertias": [np.diag([1.0, 1.0, 1.0]), inside]},
+    )
+    np.testing.assert_array_equal(realize(s).inertias[1], inside)
+    result = simulate(s)
+    assert np.all(np.isfinite(result.poses)) and result.times[-1] == pytest.approx(0.05)
+    outside = _asymmetric_inertia(1.1)
+    with pytest.raises(ValueError, match=r"^dynamic.inertias\[1\] must be a symmetric matrix"):
+        load_scenario(s.to_yaml(), {"dynamic.inertias": [np.eye(3), outside]})
+    with pytest.raises(ValueError, match=r"^dynamic.inertia must be a symmetric matrix"):
+        load_scenario(s.to_yaml(), {"dynamic.inertias": [], "dynamic.inertia": outside})
+
+
+def test_the_multibody_plant_needs_the_inertia_of_a_rigid_body():
+    """Drake's RotationalInertia needs J_1 + J_2 >= J_3: checked by validation for that plant."""
+    text = "level: dynamic\nnum_agents: 2\ninitial: {rotations: identity}"
+    flat = {"dynamic.inertias": [np.eye(3), np.diag([1.0, 1.0, 3.0])]}
+    assert realize(load_scenario(text, flat)).inertias[1][2, 2] == 3.0  # rigid_body: accepted
+    with pytest.raises(
+        ValueError,
+        match=r"^dynamic.inertias\[1\] is not the inertia of a rigid body: .* triangle inequality",
+    ):
+        load_scenario(text, {**flat, "dynamic.plant": "multibody"})
+    with pytest.raises(ValueError, match=r"^dynamic.inertia is not the inertia of a rigid body"):
+        load_scenario(text, {"dynamic.plant": "multibody", "dynamic.inertia": np.diag([1, 1, 3])})
+
+
+def _warnings_of(text, overrides=None):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        realize(load_scenario(text, overrides))
+    return [str(w.message) for w in caught if issubclass(w.category, ScenarioWarning)]
+
+
+_SECOND = {"law.kind": "second", "law.representation": "axis_angle"}
+
+
+@pytest.mark.parametrize(
+    "law, expected",
+    [
+        ({"law.kind": "first_absolute"}, "Proposition 8 (law (9)) needs a strongly connected"),
+        ({"law.kind": "first_relative"}, "Proposition 9 (law (10)) needs a quasi-strongly"),
+        (
+            {**_SECOND, "law.rotation": "absolute"},
+            "Proposition 11 (law (11), representation 'axis_angle') needs a strongly connected",
+        ),
+        (
+            {**_SECOND, "law.rotation": "relative"},
+            "Proposition 14 (law (12), representation 'axis_angle') needs a quasi-strongly",
+        ),
+        (
+            {**_SECOND, "law.rotation": "none", "law.translation": "relative"},
+            "Proposition 23 (law (14)) needs a quasi-strongly connected graph",
+        ),
+    ],
+)
+def test_fixed_kinematic_graph_without_a_centre_warns(law, expected):
+    """Two agents that listen to nobody else: no centre, no consensus (any law of the paper)."""
+    text = "num_agents: 2\ninitial: {rotations: identity}\ngraph: {kind: fixed}"
+    no_centre = {**law, "graph.adjacency": np.eye(2)}
+    (message,) = _warnings_of(text, no_centre)
+    assert message.startswith(expected)
+    assert "this one is not quasi-strongly connected: convergence is not guaranteed" in message
+    centre = {**law, "graph.adjacency": graphs.path_graph(2)}  # QSC, not strongly connected
+    assert _warnings_of(text, centre) == []
+
+
+def test_switching_graphs_get_no_fixed_graph_warning():
+    text = "num_agents: 2\ninitial: {rotations: identity}\nhorizon: 1.0"
+    schedule = {"graph.kind": "schedule", "graph.adjacencies": [np.eye(2), np.ones((2, 2))]}
+    assert _warnings_of(text, schedule) == []
+    assert _warnings_of(text, {"graph.kind": "fixed", "graph.adjacency": np.eye(2)})
+
+
+def test_dynamic_and_kinematic_graph_warnings_read_the_same():
+    """One helper writes both levels' connectivity warnings."""
+    graph = {"graph.kind": "fixed", "graph.adjacency": np.eye(2)}
+    kinematic = _warnings_of("num_agents: 2\ninitial: {rotations: identity}", graph)
+    dynamic = _warnings_of("level: dynamic\nnum_agents: 2\ninitial: {rotations: identity}", graph)
+    assert dynamic[0].startswith("Proposition 24 (torque law (18)) needs a strongly connected")
+    assert dynamic[-1].startswith("Proposition 27 (force law (20)) needs a quasi-strongly")
+    tail = "this one is not quasi-strongly connected: convergence is not guaranteed by the paper"
+    assert all(m.endswith(tail) for m in [*kinematic, dynamic[0], dynamic[-1]])
+
+
+@pytest.mark.parametrize(
+    "law, expected",
+    [
+        ({"law.kind": "first_absolute"}, r"Proposition 8 \(law \(9\)\) needs B_\{pi/2\}\(I\)"),
+        ({"law.kind": "first_relative"}, r"Proposition 9 \(law \(10\)\) needs q < pi/4"),
+        (
+            {**_SECOND, "law.rotation": "absolute", "law.representation": "sin"},
+            r"Proposition 11 \(law \(11\), representation 'sin'\) needs q < r = 1.571",
+        ),
+        (
+            {**_SECOND, "law.rotation": "feedback_linearized", "law.representation": "sin"},
+            r"Proposition 11 \(law \(11\), representation 'sin'\) needs q < r",
+        ),
+        (
+            {**_SECOND, "law.rotation": "relative", "law.representation": "sin"},
+            r"Proposition 14 \(law \(12\), representation 'sin'\) needs q < r/2 = 0.7854",
+        ),
+    ],
+)
+def test_region_warnings_cite_the_propositions_by_number(law, expected):
+    (message,) = _warnings_of("num_agents: 30\nseed: 3\ninitial: {rotations: haar}", law)
+    assert re.search(r"^initial rotations \(of G~ = G G\*\^-1\) reach [0-9.]+ rad", message)
+    assert re.search(expected, message), message

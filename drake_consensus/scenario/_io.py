@@ -29,7 +29,7 @@ def _looks_like_path(value) -> bool:
 
 
 def _nest(overrides: dict) -> dict:
-    """``{"a.b": 1, "c": 2}`` -> ``{"a": {"b": 1}, "c": 2}`` with arrays as lists."""
+    """``{"a.b": 1, "c": 2}`` -> ``{"a": {"b": 1}, "c": 2}`` with arrays as (nested) lists."""
     nested: dict = {}
     for key, value in overrides.items():
         parts = str(key).split(".")
@@ -38,12 +38,19 @@ def _nest(overrides: dict) -> dict:
             node = node.setdefault(part, {})
             if not isinstance(node, dict):
                 raise ValueError(f"overrides: {key!r} conflicts with another override")
-        if isinstance(value, np.ndarray):
-            value = value.tolist()
-        elif isinstance(value, np.generic):
-            value = value.item()
-        node[parts[-1]] = value
+        node[parts[-1]] = _plain(value)
     return nested
+
+
+def _plain(value):
+    """``value`` with numpy arrays and scalars (also inside lists and dicts) as Python ones."""
+    if isinstance(value, np.ndarray | np.generic):
+        return value.tolist()
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
 
 
 def _yaml_load(schema, *, source: str, data=None, filename=None, defaults=None):

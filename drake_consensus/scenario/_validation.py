@@ -28,6 +28,7 @@ from .._checks import (
 )
 from ..dynamic_laws import check_inertia, check_masses
 from ..layout import TWIST_SIZE
+from ..systems.multibody_agents import check_physical_inertia
 from ._kinds import (
     FAMILY_GRAPH_KINDS,
     FIXED_GRAPH_KINDS,
@@ -225,10 +226,12 @@ def dynamic_parameters(dynamic, num_agents: int, path: str = "dynamic") -> tuple
     """``(inertias (n, 3, 3) [kg m^2], masses (n,) [kg])`` of a ``Dynamic`` block, checked.
 
     Per-agent lists (``inertias``, ``masses``) override the shared values (``inertia``,
-    ``mass``). The checks are ``dynamic_laws.check_inertia`` and ``check_masses``, the ones the
-    rigid-body systems apply: one symmetry tolerance, so a block that passes here builds.
+    ``mass``). The checks are the ones the plant's systems apply (``dynamic_laws.check_inertia``,
+    for ``plant: multibody`` ``check_physical_inertia`` with the triangle inequality Drake needs,
+    and ``check_masses``): one tolerance each, so a block that passes here builds.
     """
     n = num_agents
+    check = check_physical_inertia if dynamic.plant == "multibody" else check_inertia
     if dynamic.inertias:
         name = f"{path}.inertias"
         _count(dynamic.inertias, n, name, "(3, 3) inertia matrices")
@@ -239,7 +242,7 @@ def dynamic_parameters(dynamic, num_agents: int, path: str = "dynamic") -> tuple
                     f"{name}[{k}] must be a (3, 3) inertia matrix, got shape {np.shape(J)}"
                 )
             stack.append(as_float_array(J, f"{name}[{k}]"))
-        inertias = check_inertia(np.stack(stack), n, name)
+        inertias = check(np.stack(stack), n, name)
     else:
         name = f"{path}.inertia"
         if np.shape(dynamic.inertia) != (3, 3):
@@ -247,7 +250,7 @@ def dynamic_parameters(dynamic, num_agents: int, path: str = "dynamic") -> tuple
                 f"{name} must be a (3, 3) inertia matrix shared by all agents (per-agent ones "
                 f"go in {path}.inertias), got shape {np.shape(dynamic.inertia)}"
             )
-        inertias = check_inertia(dynamic.inertia, n, name)
+        inertias = check(dynamic.inertia, n, name)
     if dynamic.masses:
         name = f"{path}.masses"
         _count(dynamic.masses, n, name, "masses")

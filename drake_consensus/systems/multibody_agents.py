@@ -47,13 +47,15 @@ def check_physical_inertia(inertia, num_agents: int, name: str = "inertias") -> 
     RotationalInertia rejects (or, in release builds, silently accepts) other matrices.
     """
     J = check_inertia(inertia, num_agents, name)
+    shared = np.shape(inertia) == (3, 3)  # one matrix for all agents: named without an index
     eig = np.linalg.eigvalsh(J)
     slack = eig[:, 0] + eig[:, 1] - eig[:, 2]
     bad = np.flatnonzero(slack < -_TRIANGLE_TOLERANCE * eig[:, 2])
     if bad.size:
         i = int(bad[0])
         raise ValueError(
-            f"{name}[{i}] is not the inertia of a rigid body: its principal moments "
+            f"{name if shared else f'{name}[{i}]'} is not the inertia of a rigid body: its "
+            "principal moments "
             f"{eig[i].tolist()} violate the triangle inequality J_1 + J_2 >= J_3"
         )
     return J
