@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from drake_consensus.lie import make_pose, random_rotations
+from drake_consensus.lie import make_pose, random_rotations, se3_inverse
 from drake_consensus.results import SimulationResult
 
 
@@ -177,3 +177,33 @@ def test_bad_shapes_and_files(tmp_path):
 def test_a_result_without_agents_is_a_clear_error():
     with pytest.raises(ValueError, match="at least one agent"):
         SimulationResult(times=np.zeros(3), poses=np.zeros((3, 0, 4, 4)))
+
+
+def test_pairwise_metrics_of_a_single_agent_are_zero():
+    r = _random_result(m=5, n=1)
+    for metric in (r.max_geodesic_disagreement, r.translation_disagreement, r.formation_error):
+        np.testing.assert_array_equal(metric(), np.zeros(5))
+
+
+def test_pairwise_metrics_pick_the_worst_pair():
+    """Three agents on the x axis at 0, 1 and 3 m, rotated about z by 0, 0.2 and -0.5 rad."""
+    angles, xs = np.array([0.0, 0.2, -0.5]), np.array([0.0, 1.0, 3.0])
+    R = Rotation.from_rotvec(np.outer(angles, [0.0, 0.0, 1.0])).as_matrix()
+    G = make_pose(R, np.stack([xs, np.zeros(3), np.zeros(3)], axis=1))[None]
+    r = SimulationResult(times=np.zeros(1), poses=G)
+    np.testing.assert_allclose(r.max_geodesic_disagreement(), [0.7], atol=1e-12)
+    np.testing.assert_allclose(r.translation_disagreement(), [3.0], atol=1e-12)
+    worst = max(
+        np.linalg.norm(np.linalg.inv(G[0, i]) @ G[0, j] - np.eye(4))
+        for i in range(3)
+        for j in range(3)
+    )
+    np.testing.assert_allclose(r.formation_error(), [worst], atol=1e-12)
+
+
+def test_formation_coordinates_use_the_se3_inverse():
+    """G~ = G G*^-1 with lie.se3_inverse's maths, to rounding."""
+    r = _random_result()
+    np.testing.assert_allclose(
+        r.formation_coordinates(), r.poses @ se3_inverse(r.formation), rtol=0, atol=1e-14
+    )
