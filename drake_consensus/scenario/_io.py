@@ -15,8 +15,6 @@ from pydrake.common.yaml import yaml_load_typed
 
 from ._schema import Scenario
 
-__all__ = ["dump_scenario", "load_scenario"]
-
 
 def _looks_like_path(value) -> bool:
     if isinstance(value, os.PathLike):

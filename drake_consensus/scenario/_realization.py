@@ -20,8 +20,6 @@ from ._regions import ScenarioWarning, region_warnings
 from ._schema import Scenario
 from ._validation import dynamic_parameters
 
-__all__ = ["Realization", "realize"]
-
 
 @dataclasses.dataclass
 class Realization:

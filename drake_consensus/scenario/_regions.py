@@ -31,8 +31,6 @@ from ..lie import so3_angle, so3_log
 from ..representations import get_representation
 from ._kinds import FIXED_GRAPH_KINDS
 
-__all__ = ["ScenarioWarning", "region_warnings"]
-
 
 class ScenarioWarning(UserWarning):
     """A scenario is valid but leaves the region where a proposition of the paper applies."""

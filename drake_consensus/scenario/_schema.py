@@ -21,17 +21,6 @@ from ..dynamic_laws import DynamicLawSpec
 from ..laws import LawSpec
 from ._validation import validate_scenario
 
-__all__ = [
-    "AgentSignal",
-    "Dynamic",
-    "Formation",
-    "Graph",
-    "Initial",
-    "Integrator",
-    "Measurement",
-    "Scenario",
-]
-
 
 @dataclasses.dataclass
 class Integrator:

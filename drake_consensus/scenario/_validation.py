@@ -45,19 +45,6 @@ from ._kinds import (
     VELOCITY_KINDS,
 )
 
-__all__ = [
-    "dynamic_parameters",
-    "validate_dynamic",
-    "validate_formation",
-    "validate_graph",
-    "validate_initial",
-    "validate_integrator",
-    "validate_law",
-    "validate_measurement",
-    "validate_scenario",
-    "validate_signal",
-]
-
 
 def validate_scenario(s) -> None:
     """Validate a whole ``Scenario``: its own keys, the rules joining blocks, then each block."""
