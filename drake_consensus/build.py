@@ -154,18 +154,40 @@ def _measurement_settings(scenario: Scenario, realization: Realization) -> dict:
     return settings
 
 
-def _add_topology_and_measurement(builder, scenario, realization, poses_port):
-    """The kinematic forms' graph source and the measurement of the true pose bus."""
+def _add_kinematic_loop(builder, scenario, realization, poses_port):
+    """The kinematic forms' topology and measurement of the true pose bus ``poses_port``.
+
+    Returns ``(handles, controller_inputs)``: the two systems by role and the keyword arguments
+    shared by ``AddConsensusControllers`` and ``AddSwarmConsensusController`` (law, n,
+    formation, the measured pose bus and the adjacency).
+    """
     topology = AddSwitchingTopology(builder=builder, schedule=realization.schedule)
     measurement = AddMeasurement(
         builder=builder, poses_port=poses_port, **_measurement_settings(scenario, realization)
     )
-    return topology, measurement
+    controller_inputs = dict(
+        law=scenario.law,
+        num_agents=scenario.num_agents,
+        formation=realization.formation,
+        poses_port=measurement.get_output_port(0),
+        adjacency_port=topology.GetOutputPort("adjacency"),
+    )
+    return dict(topology=topology, measurement=measurement), controller_inputs
 
 
-def _measured_poses_port(scenario, measurement):
-    """The measured pose bus when it is sampled (logged as ``"measured_poses"``), else None."""
-    return measurement.get_output_port(0) if scenario.measurement.sampling_period > 0 else None
+def _finish_kinematic(builder, scenario, realization, handles, poses_port, twists_port):
+    """:func:`_finish` with the kinematic logs: poses, twists and the sampled measurement."""
+    sampled = scenario.measurement.sampling_period > 0
+    measured = handles["measurement"].get_output_port(0) if sampled else None
+    return _finish(
+        builder,
+        scenario,
+        realization,
+        handles,
+        poses=poses_port,
+        twists=twists_port,
+        measured_poses=measured,
+    )
 
 
 # -- the four forms ---------------------------------------------------------------------------
@@ -181,80 +203,45 @@ def _build_kinematic_per_agent(scenario: Scenario, realization: Realization) -> 
     )
     pose_bus = AddPoseBus(builder=builder, agents=agents)
     poses = pose_bus.get_output_port(0)
-    topology, measurement = _add_topology_and_measurement(builder, scenario, realization, poses)
-    controllers = AddConsensusControllers(
-        builder=builder,
-        law=scenario.law,
-        num_agents=scenario.num_agents,
-        formation=realization.formation,
-        poses_port=measurement.get_output_port(0),
-        adjacency_port=topology.GetOutputPort("adjacency"),
-        agents=agents,
-    )
+    handles, inputs = _add_kinematic_loop(builder, scenario, realization, poses)
+    controllers = AddConsensusControllers(builder=builder, agents=agents, **inputs)
     twist_bus = AddTwistBus(builder=builder, controllers=controllers)
-    handles = dict(
-        agents=agents,
-        controllers=controllers,
-        topology=topology,
-        measurement=measurement,
-        pose_bus=pose_bus,
-        twist_bus=twist_bus,
-    )
-    return _finish(
-        builder,
-        scenario,
-        realization,
-        handles,
-        poses=poses,
-        twists=twist_bus.get_output_port(0),
-        measured_poses=_measured_poses_port(scenario, measurement),
+    handles.update(agents=agents, controllers=controllers, pose_bus=pose_bus, twist_bus=twist_bus)
+    return _finish_kinematic(
+        builder, scenario, realization, handles, poses, twist_bus.get_output_port(0)
     )
 
 
 def _build_kinematic_swarm(scenario: Scenario, realization: Realization) -> BuiltDiagram:
     m = scenario.measurement
     builder = DiagramBuilder()
+    G0 = realization.initial_poses
     if m.exact_sampled_agents:
         plant = AddSampledKinematicSwarm(
-            builder=builder,
-            period=m.sampling_period,
-            initial_poses=realization.initial_poses,
-            name="swarm",
+            builder=builder, period=m.sampling_period, initial_poses=G0, name="swarm"
         )
     else:
-        plant = AddKinematicSwarm(
-            builder=builder, initial_poses=realization.initial_poses, name="swarm"
-        )
+        plant = AddKinematicSwarm(builder=builder, initial_poses=G0, name="swarm")
     poses = plant.GetOutputPort("poses")
-    topology, measurement = _add_topology_and_measurement(builder, scenario, realization, poses)
+    handles, inputs = _add_kinematic_loop(builder, scenario, realization, poses)
     controller = AddSwarmConsensusController(
-        builder=builder,
-        law=scenario.law,
-        num_agents=scenario.num_agents,
-        formation=realization.formation,
-        poses_port=measurement.get_output_port(0),
-        adjacency_port=topology.GetOutputPort("adjacency"),
-        plant=plant,
-        name="controller",
+        builder=builder, plant=plant, name="controller", **inputs
     )
-    handles = dict(
-        agents=[plant],
-        controllers=[controller],
-        topology=topology,
-        measurement=measurement,
-        pose_bus=plant,
-        twist_bus=controller,
-        plant=plant,
-        controller=controller,
+    # Output port 0 of the plant and of the controller is the pose and the twist bus.
+    handles.update(agents=[plant], controllers=[controller], pose_bus=plant, twist_bus=controller)
+    handles.update(plant=plant, controller=controller)
+    return _finish_kinematic(
+        builder, scenario, realization, handles, poses, controller.GetOutputPort("twists")
     )
-    return _finish(
-        builder,
-        scenario,
-        realization,
-        handles,
-        poses=poses,
-        twists=controller.GetOutputPort("twists"),
-        measured_poses=_measured_poses_port(scenario, measurement),
+
+
+def _rigid_bodies(realization: Realization) -> dict:
+    """The dynamic agents' keyword arguments: inertias, masses, initial poses and twists."""
+    return dict(
+        inertias=realization.inertias,
+        masses=realization.masses,
+        initial_poses=realization.initial_poses,
+        initial_velocities=realization.initial_velocities,
     )
 
 
@@ -277,13 +264,7 @@ def _add_torque_force_controllers(
 
 def _build_dynamic_rigid_body(scenario: Scenario, realization: Realization) -> BuiltDiagram:
     builder = DiagramBuilder()
-    agents = AddRigidBodyAgents(
-        builder=builder,
-        inertias=realization.inertias,
-        masses=realization.masses,
-        initial_poses=realization.initial_poses,
-        initial_velocities=realization.initial_velocities,
-    )
+    agents = AddRigidBodyAgents(builder=builder, **_rigid_bodies(realization))
     pose_bus = AddPoseBus(builder=builder, agents=agents)
     velocity_bus = AddVelocityBus(builder=builder, agents=agents)
     poses, velocities = pose_bus.get_output_port(0), velocity_bus.get_output_port(0)
@@ -298,13 +279,7 @@ def _build_dynamic_rigid_body(scenario: Scenario, realization: Realization) -> B
 
 def _build_dynamic_multibody(scenario: Scenario, realization: Realization) -> BuiltDiagram:
     builder = DiagramBuilder()
-    agents = AddMultibodyAgents(
-        builder=builder,
-        inertias=realization.inertias,
-        masses=realization.masses,
-        initial_poses=realization.initial_poses,
-        initial_velocities=realization.initial_velocities,
-    )
+    agents = AddMultibodyAgents(builder=builder, **_rigid_bodies(realization))
     poses, velocities = agents.get_poses_output_port(), agents.get_velocities_output_port()
     controllers = _add_torque_force_controllers(builder, scenario, realization, poses, velocities)
     wrench_bus = AddWrenchBus(builder=builder, controllers=controllers)

@@ -21,7 +21,8 @@ Blocks by role:
 
 - agents: :func:`AddKinematicAgents` (per agent), :func:`AddKinematicSwarm` and
   :func:`AddSampledKinematicSwarm` (all agents in one system), :func:`AddRigidBodyAgents` (per
-  agent), :func:`AddMultibodyAgents` (free bodies of one MultibodyPlant);
+  agent), :func:`AddMultibodyAgents` (free bodies of one MultibodyPlant); for campaigns,
+  :func:`AddKinematicEnsemble` (R independent runs, plant and law, in one system);
 - controllers: :func:`AddConsensusControllers` (per agent), :func:`AddSwarmConsensusController`
   (one), :func:`AddTorqueForceControllers` (per agent);
 - graph and measurement: :func:`AddSwitchingTopology`, :func:`AddMeasurement`;
@@ -63,7 +64,7 @@ from ._checks import (
 )
 from .dynamic_laws import check_inertia, check_masses
 from .graphs import check_adjacency
-from .layout import POSE_SIZE, TWIST_SIZE
+from .layout import POSE_SIZE, TWIST_SIZE, WRENCH_SIZE
 from .lie import quaternion_to_rotation, rotation_to_quaternion
 from .systems.consensus_controller import ConsensusController
 from .systems.ensemble import KinematicEnsemble
@@ -435,7 +436,7 @@ def AddWrenchBus(*, builder, controllers, name: str = "wrench_bus"):
 
     The wrench bus ``[tau_i; f_i]`` (body frames) feeds :class:`MultibodyAgents`.
     """
-    return _add_bus(builder, controllers, "controllers", "wrench", TWIST_SIZE, name)
+    return _add_bus(builder, controllers, "controllers", "wrench", WRENCH_SIZE, name)
 
 
 # -- graph and measurement --------------------------------------------------------------------

@@ -24,8 +24,10 @@ from pydrake.systems.primitives import Multiplexer, PassThrough, VectorLogSink, 
 from drake_consensus import builders
 from drake_consensus.build import BuiltDiagram, build_diagram
 from drake_consensus.dynamic_laws import DynamicLawSpec
+from drake_consensus.edges import EdgeList
 from drake_consensus.graphs import SwitchingSchedule, complete_graph
 from drake_consensus.laws import LawSpec
+from drake_consensus.layout import pack_poses
 from drake_consensus.lie import make_pose, random_rotations, se3_exp
 from drake_consensus.scenario import ScenarioWarning, load_scenario, realize
 from drake_consensus.simulation import simulate
@@ -41,6 +43,7 @@ from drake_consensus.systems import (
     SwitchingTopology,
     TorqueForceController,
 )
+from drake_consensus.systems.ensemble import KinematicEnsemble
 
 SYSTEMS = pathlib.Path(__file__).resolve().parents[1] / "drake_consensus" / "systems"
 
@@ -171,38 +174,28 @@ def _kinematic_by_hand(form, G0, sampled_period=None):
             builder=b, initial_poses=G0, sampled_period=sampled_period
         )
         poses = builders.AddPoseBus(builder=b, agents=agents).get_output_port(0)
-        meas = builders.AddMeasurement(
-            builder=b, num_agents=n, sampling_period=0.0, poses_port=poses
+    elif sampled_period is None:
+        plant = builders.AddKinematicSwarm(builder=b, initial_poses=G0)
+        poses = plant.GetOutputPort("poses")
+    else:
+        plant = builders.AddSampledKinematicSwarm(
+            builder=b, period=sampled_period, initial_poses=G0
         )
-        controllers = builders.AddConsensusControllers(
-            builder=b,
-            law=law,
-            num_agents=n,
-            poses_port=meas.get_output_port(0),
-            adjacency_port=topology.GetOutputPort("adjacency"),
-            agents=agents,
-        )
+        poses = plant.GetOutputPort("poses")
+    meas = builders.AddMeasurement(builder=b, num_agents=n, sampling_period=0.0, poses_port=poses)
+    inputs = dict(
+        builder=b,
+        law=law,
+        num_agents=n,
+        poses_port=meas.get_output_port(0),
+        adjacency_port=topology.GetOutputPort("adjacency"),
+    )
+    if form == "per_agent":
+        controllers = builders.AddConsensusControllers(agents=agents, **inputs)
         twists = builders.AddTwistBus(builder=b, controllers=controllers).get_output_port(0)
         systems = agents + controllers
     else:
-        if sampled_period is None:
-            plant = builders.AddKinematicSwarm(builder=b, initial_poses=G0)
-        else:
-            plant = builders.AddSampledKinematicSwarm(
-                builder=b, period=sampled_period, initial_poses=G0
-            )
-        poses = plant.GetOutputPort("poses")
-        meas = builders.AddMeasurement(
-            builder=b, num_agents=n, sampling_period=0.0, poses_port=poses
-        )
-        controller = builders.AddSwarmConsensusController(
-            builder=b,
-            law=law,
-            num_agents=n,
-            poses_port=meas.get_output_port(0),
-            adjacency_port=topology.GetOutputPort("adjacency"),
-            plant=plant,
-        )
+        controller = builders.AddSwarmConsensusController(plant=plant, **inputs)
         twists = controller.GetOutputPort("twists")
         systems = [plant, controller]
     loggers = builders.AddLoggers(builder=b, log_period=0.5, poses=poses, twists=twists)
@@ -271,16 +264,15 @@ def _dynamic_by_hand(scenario, realization):
         agents = builders.AddMultibodyAgents(builder=b, **data)
         poses, velocities = agents.get_poses_output_port(), agents.get_velocities_output_port()
         set_initial_state = agents.SetInitialState
+    model = dict(inertias=r.inertias, masses=r.masses, formation=r.formation)
     controllers = builders.AddTorqueForceControllers(
         builder=b,
         adjacency=r.initial_adjacency,
         law=scenario.dynamic.law,
-        inertias=r.inertias,
-        masses=r.masses,
-        formation=r.formation,
         poses_port=poses,
         velocities_port=velocities,
         agents=agents if scenario.dynamic.plant == "rigid_body" else None,
+        **model,
     )
     if scenario.dynamic.plant == "multibody":
         wrenches = builders.AddWrenchBus(builder=b, controllers=controllers)
@@ -357,6 +349,26 @@ def test_bus_functions_gather_their_ports_in_agent_order():
         own = controller.GetOutputPort("wrench").Eval(controller.GetMyContextFromRoot(context))
         np.testing.assert_array_equal(wrenches[6 * i : 6 * i + 6], own)
     assert np.abs(wrenches).max() > 0  # non-trivial wrenches
+
+
+def test_add_kinematic_ensemble_holds_every_run():
+    """R runs of n agents in one named system; its pose output is the runs' pose buses."""
+    R, n = 2, 3
+    G0 = np.stack([_random_poses(n, seed=k) for k in range(R)])
+    runs = dict(
+        law=LawSpec(kind="first_relative"),
+        initial_poses=G0,
+        edge_lists=[EdgeList.from_adjacency(complete_graph(n))] * R,
+        horizon=1.0,
+    )
+    b = DiagramBuilder()
+    ensemble = builders.AddKinematicEnsemble(builder=b, **runs)
+    assert isinstance(ensemble, KinematicEnsemble) and ensemble.get_name() == "ensemble"
+    context = b.Build().CreateDefaultContext()
+    poses = ensemble.GetOutputPort("poses").Eval(ensemble.GetMyContextFromRoot(context))
+    np.testing.assert_allclose(poses, pack_poses(G0.reshape(R * n, 4, 4)), atol=1e-12)
+    with pytest.raises(ValueError, match="builder must be a pydrake DiagramBuilder"):
+        builders.AddKinematicEnsemble(builder=None, **runs)
 
 
 def test_add_function_errors():

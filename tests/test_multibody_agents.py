@@ -17,18 +17,9 @@ from drake_consensus.builders import (
     AddRigidBodyAgents,
     AddVelocityBus,
 )
-from drake_consensus.dynamic_laws import DynamicLawSpec
-from drake_consensus.graphs import random_quasi_strongly_connected
 from drake_consensus.layout import pack_poses, unpack_poses
 from drake_consensus.lie import make_pose, random_rotations, so3_angle
-from drake_consensus.scenario import (
-    Dynamic,
-    Graph,
-    Initial,
-    Integrator,
-    Scenario,
-    ScenarioWarning,
-)
+from drake_consensus.scenario import ScenarioWarning, load_scenario
 from drake_consensus.simulation import simulate
 from drake_consensus.systems.multibody_agents import (
     BodyWrenchToSpatialForces,
@@ -170,41 +161,41 @@ def test_wrench_converter_rotates_to_the_world_frame():
 
 @pytest.mark.parametrize("rotation", [pytest.param("absolute", marks=pytest.mark.slow), "relative"])
 def test_closed_loop_is_the_same_on_both_plants(rotation):
-    J, m, G0, xi0 = _agents_data(3)
-    A = random_quasi_strongly_connected(N, np.random.default_rng(3))
+    """build_diagram's two dynamic plants: same closed loop (Haar rotations, per-agent physical
+    non-diagonal inertias and masses, Gaussian initial velocities)."""
+    J, m, _, _ = _agents_data(3)
     out = {}
     for plant in ["rigid_body", "multibody"]:
-        scenario = Scenario(
-            num_agents=N,
-            level="dynamic",
-            horizon=3.0,
-            log_period=0.25,
-            initial=Initial(
-                rotations="explicit",
-                translations="explicit",
-                poses=list(G0),
-                angular_velocities="explicit",
-                linear_velocities="explicit",
-                velocities=list(0.3 * xi0),
-            ),
-            graph=Graph(kind="fixed", adjacency=A),
-            integrator=Integrator(scheme="runge_kutta5", accuracy=1e-9, max_step=0.1),
-            dynamic=Dynamic(
-                law=DynamicLawSpec(rotation=rotation), inertias=list(J), masses=list(m), plant=plant
-            ),
-        )
+        overrides = {
+            "num_agents": N,
+            "level": "dynamic",
+            "seed": 3,
+            "horizon": 3.0,
+            "log_period": 0.25,
+            "initial.rotations": "haar",
+            "initial.translations": "unit_cube",
+            "initial.angular_velocities": "gaussian",
+            "initial.linear_velocities": "gaussian",
+            "initial.angular_velocity_scale": 0.3,
+            "initial.linear_velocity_scale": 0.3,
+            "integrator.scheme": "runge_kutta5",
+            "integrator.accuracy": 1e-9,
+            "dynamic.law.rotation": rotation,
+            "dynamic.inertias": J,
+            "dynamic.masses": m,
+            "dynamic.plant": plant,
+        }
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ScenarioWarning)  # Haar rotations: outside thm:5
-            built = build_diagram(scenario)
+            built = build_diagram(load_scenario("", overrides))
         assert isinstance(built.handles["agents"], list) == (plant == "rigid_body")
         out[plant] = simulate(built)
     rigid_body, multibody = out["rigid_body"], out["multibody"]
-    t, G_rb, xi_rb = rigid_body.times, rigid_body.poses, rigid_body.velocities
-    G_mb, xi_mb = multibody.poses, multibody.velocities
-    assert len(t) == 13
-    np.testing.assert_allclose(G_mb, G_rb, atol=1e-6)
-    np.testing.assert_allclose(xi_mb, xi_rb, atol=1e-6)
-    assert np.abs(G_rb[-1] - G_rb[0]).max() > 0.1  # it moved
+    assert len(rigid_body.times) == 13
+    assert np.abs(rigid_body.velocities[0]).max() > 0.1  # the velocity path is exercised
+    np.testing.assert_allclose(multibody.poses, rigid_body.poses, atol=1e-6)
+    np.testing.assert_allclose(multibody.velocities, rigid_body.velocities, atol=1e-6)
+    assert np.abs(rigid_body.poses[-1] - rigid_body.poses[0]).max() > 0.1  # it moved
 
 
 def test_bad_input_raises():

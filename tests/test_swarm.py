@@ -301,6 +301,16 @@ def _scenario_logs(scenario, form):
     return {key: sink.FindLog(context).data().copy() for key, sink in built.loggers.items()}
 
 
+def _assert_forms_agree(scenario):
+    """Every logged signal of the per-agent and swarm forms of ``scenario``, bit for bit."""
+    per_agent = _scenario_logs(scenario, "per_agent")
+    swarm = _scenario_logs(scenario, "swarm")
+    assert per_agent.keys() == swarm.keys()
+    for key in per_agent:
+        assert per_agent[key].shape == swarm[key].shape, key
+        np.testing.assert_array_equal(per_agent[key], swarm[key], err_msg=key)
+
+
 @pytest.mark.parametrize("measurement", list(MEASUREMENTS))
 def test_scenario_forms_agree(measurement):
     """Same scenario, same numbers: every logged signal of the two forms agrees bit for bit."""
@@ -310,12 +320,7 @@ def test_scenario_forms_agree(measurement):
     scenario.law = LAWS["(10)"] if "noise" in measurement else LAWS["(9)"]
     for key, value in MEASUREMENTS[measurement].items():
         setattr(scenario.measurement, key, value)
-    per_agent = _scenario_logs(scenario, "per_agent")
-    swarm = _scenario_logs(scenario, "swarm")
-    assert per_agent.keys() == swarm.keys()
-    for key in per_agent:
-        assert per_agent[key].shape == swarm[key].shape, key
-        np.testing.assert_array_equal(per_agent[key], swarm[key], err_msg=key)
+    _assert_forms_agree(scenario)
 
 
 def _is_kinematic(path: Path) -> bool:
@@ -339,9 +344,4 @@ def test_every_experiment_in_diagrams_agrees_across_forms(path):
     scenario = load_scenario(str(path))
     assert scenario.level == "kinematic"
     scenario.horizon = min(scenario.horizon, 3.0)
-    per_agent = _scenario_logs(scenario, "per_agent")
-    swarm = _scenario_logs(scenario, "swarm")
-    assert per_agent.keys() == swarm.keys()
-    for key in per_agent:
-        assert per_agent[key].shape == swarm[key].shape, key
-        np.testing.assert_array_equal(per_agent[key], swarm[key], err_msg=key)
+    _assert_forms_agree(scenario)
