@@ -85,17 +85,16 @@ import dataclasses
 
 import numpy as np
 
-from ._checks import (
-    as_float_array,
-    check_choice,
-    check_pose_stack,
-    check_poses,
-    check_positive,
-    check_rotations,
-    check_shape,
-)
+from ._checks import as_float_array, check_pose_stack, check_rotation_stack, check_shape
 from .edges import EdgeList
 from .graphs import check_adjacency
+from .laws import (
+    check_formation,
+    check_law_fields,
+    formation_twist_from_twist,
+    to_formation_coordinates,
+    twist_from_formation_twist,
+)
 from .lie import cross, matvec, so3_log
 from .representations import REPRESENTATIONS, get_representation
 
@@ -163,11 +162,7 @@ class DynamicLawSpec:
         Messages start with the field's key path ``f"{path}.{field}"`` (a scenario passes
         ``path="dynamic.law"``).
         """
-        check_choice(self.rotation, ROTATION_LAWS, f"{path}.rotation")
-        check_choice(self.translation, TRANSLATION_LAWS, f"{path}.translation")
-        get_representation(self.representation, key=f"{path}.representation")
-        check_positive(self.rotation_gain, f"{path}.rotation_gain")
-        check_positive(self.translation_gain, f"{path}.translation_gain")
+        check_law_fields(self, path, rotations=ROTATION_LAWS, translations=TRANSLATION_LAWS)
         return self
 
     def describe(self) -> str:
@@ -278,11 +273,6 @@ def _edges(A, num_agents: int) -> EdgeList:
     return EdgeList.from_adjacency(A)
 
 
-def _agent_poses(value, name: str = "G") -> np.ndarray:
-    """Poses of the agents ``(n, 4, 4)`` in SE(3), else a ValueError naming the problem."""
-    return check_pose_stack(as_float_array(value, name), name)
-
-
 def _vectors(value, num_agents, name):
     x = as_float_array(value, name)
     check_shape(x, (num_agents, 3), name)
@@ -297,8 +287,8 @@ def _rotations_of(G_or_R, name):
             f"{name} must be rotations (n, 3, 3) or poses (n, 4, 4), got shape {M.shape}"
         )
     if M.shape[1:] == (4, 4):
-        return check_poses(M, name)[:, :3, :3]
-    return check_rotations(M, name)
+        return check_pose_stack(M, name)[:, :3, :3]
+    return check_rotation_stack(M, name)
 
 
 # -- small helpers ----------------------------------------------------------------------------
@@ -373,7 +363,7 @@ def v_bar(G, v, A) -> np.ndarray:
 
     ``G``: poses ``(n, 4, 4)``; ``v``: body linear velocities ``(n, 3)`` (m/s). Returns ``(n, 3)``.
     """
-    G = _agent_poses(G)
+    G = check_pose_stack(G, "G")
     n = G.shape[0]
     v = _vectors(v, n, "v")
     edges = _edges(A, n)
@@ -523,30 +513,27 @@ def forward_dynamics(omega, v, wrench, inertia, mass):
 def formation_coordinates(G, omega, v, G_star):
     """``(G~, omega~, v~)``: ``G~_i = G_i G_i*^-1``, ``xi~_i = G_i* xi_i G_i*^-1``.
 
-    ``R~ = R R*^T``, ``T~ = T - R~ T*``, ``omega~ = R* omega``, ``v~ = R* v - omega~^ T*``.
+    ``R~ = R R*^T``, ``T~ = T - R~ T*``, ``omega~ = R* omega``, ``v~ = R* v - omega~^ T*``:
+    the kinematic level's maps (``laws.to_formation_coordinates``,
+    ``laws.formation_twist_from_twist``) applied to the poses and the body velocities.
     No validation; batched over any leading axes.
     """
-    G = np.asarray(G, dtype=float)
-    R, T = G[..., :3, :3], G[..., :3, 3]
-    Rs, Ts = G_star[..., :3, :3], G_star[..., :3, 3]
-    R_t = R @ np.swapaxes(Rs, -1, -2)
-    G_t = np.zeros(G.shape)
-    G_t[..., :3, :3] = R_t
-    G_t[..., :3, 3] = T - matvec(R_t, Ts)
-    G_t[..., 3, 3] = 1.0
-    omega_t = matvec(Rs, omega)
-    v_t = matvec(Rs, v) - cross(omega_t, Ts)
-    return G_t, omega_t, v_t
+    G_t = to_formation_coordinates(G, G_star, check=False)
+    xi_t = formation_twist_from_twist(np.concatenate([omega, v], axis=-1), G_star, check=False)
+    return G_t, xi_t[..., :3], xi_t[..., 3:]
 
 
 def accelerations_from_formation(omega_t_dot, v_t_dot, G_star):
     """Body accelerations from formation-coordinate accelerations (``G_i*`` constant).
 
-    ``omega_dot = R*^T omega~_dot``, ``v_dot = R*^T (v~_dot + omega~_dot^ T*)``.
+    ``omega_dot = R*^T omega~_dot``, ``v_dot = R*^T (v~_dot + omega~_dot^ T*)``: the map
+    ``xi = G*^-1 xi~ G*`` of the twists (``laws.twist_from_formation_twist``), which is linear
+    with constant coefficients, applied to their derivatives.
     """
-    Rs_t = np.swapaxes(G_star[..., :3, :3], -1, -2)
-    Ts = G_star[..., :3, 3]
-    return matvec(Rs_t, omega_t_dot), matvec(Rs_t, v_t_dot + cross(omega_t_dot, Ts))
+    xi_dot = twist_from_formation_twist(
+        np.concatenate([omega_t_dot, v_t_dot], axis=-1), G_star, check=False
+    )
+    return xi_dot[..., :3], xi_dot[..., 3:]
 
 
 # -- validated per-law entry points -----------------------------------------------------------
@@ -591,7 +578,7 @@ def force_law(G, omega, v, A, mass, gain) -> np.ndarray:
     ``f_i = m_i(-k_i v-bar_i + sum_j a_ij R_i^T (R_j v_j - R_i v_i)
     - sum_j a_ij omega_i^ R_i^T (T_j - T_i) + omega_i^ v_i)``.
     """
-    G = _agent_poses(G)
+    G = check_pose_stack(G, "G")
     n = G.shape[0]
     omega = _vectors(omega, n, "omega")
     v = _vectors(v, n, "v")
@@ -657,16 +644,14 @@ def dynamic_wrench(
     """
     if check:
         spec = dataclasses.replace(spec).validate(path="spec")
-        G = _agent_poses(G)
+        G = check_pose_stack(G, "G")
         n = G.shape[0]
         omega = _vectors(omega, n, "omega")
         v = _vectors(v, n, "v")
         inertia = check_inertia(inertia, n)
         mass = check_masses(mass, n)
         edges = _edges(edges, n)
-        if G_star is not None:
-            G_star = check_poses(as_float_array(G_star, "G_star"), "G_star")
-            check_shape(G_star, (n, 4, 4), "G_star")
+        G_star = check_formation(G_star, n, "G_star")
     n = G.shape[0]
     if G_star is None:
         acc = consensus_accelerations(spec, G, omega, v, edges)

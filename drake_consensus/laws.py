@@ -55,7 +55,7 @@ from ._checks import (
 from .edges import EdgeList
 from .graphs import check_adjacency
 from .layout import POSE_SIZE
-from .lie import cross, matvec, project_to_rotation, se3_inverse
+from .lie import cross, matvec, project_to_rotation
 from .representations import REPRESENTATIONS, Representation, get_representation
 
 __all__ = [
@@ -64,6 +64,7 @@ __all__ = [
     "TRANSLATION_LAWS",
     "LawSpec",
     "check_formation",
+    "check_law_fields",
     "evaluate_law",
     "evaluate_law_packed",
     "feedback_linearized_rotation_law",
@@ -139,11 +140,7 @@ class LawSpec:
         ``path="law"``).
         """
         check_choice(self.kind, LAW_KINDS, f"{path}.kind")
-        check_choice(self.rotation, ROTATION_LAWS, f"{path}.rotation")
-        check_choice(self.translation, TRANSLATION_LAWS, f"{path}.translation")
-        get_representation(self.representation, key=f"{path}.representation")
-        check_positive(self.rotation_gain, f"{path}.rotation_gain")
-        check_positive(self.translation_gain, f"{path}.translation_gain")
+        check_law_fields(self, path, rotations=ROTATION_LAWS, translations=TRANSLATION_LAWS)
         return self
 
     def describe(self) -> str:
@@ -168,6 +165,19 @@ class LawSpec:
         if self.translation_gain != 1.0:
             gains.append(f"translation gain {self.translation_gain:g}")
         return ", ".join([text, *gains])
+
+
+def check_law_fields(spec, path: str, *, rotations, translations) -> None:
+    """Validate the fields a kinematic :class:`LawSpec` and a ``dynamic_laws.DynamicLawSpec``
+    share: ``rotation`` in ``rotations``, ``translation`` in ``translations``,
+    ``representation`` a ``REPRESENTATIONS`` name, positive ``rotation_gain`` and
+    ``translation_gain``. Messages start with ``f"{path}.{field}"``.
+    """
+    check_choice(spec.rotation, rotations, f"{path}.rotation")
+    check_choice(spec.translation, translations, f"{path}.translation")
+    get_representation(spec.representation, key=f"{path}.representation")
+    check_positive(spec.rotation_gain, f"{path}.rotation_gain")
+    check_positive(spec.translation_gain, f"{path}.translation_gain")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -212,6 +222,16 @@ def _representation_vectors(rep: Representation, R):
     if rep is REPRESENTATIONS["sin"]:
         return _vee_skew2(R)
     return rep.from_rotation(R, check=False)
+
+
+def _formation_coordinates(R, T, R_star, T_star):
+    """``G~ = G G*^-1`` as ``(R~, T~)``: ``R~ = R R*^T``, ``T~ = T - R~ T*``; no validation.
+
+    The one implementation of the map: the law kernel, :func:`to_formation_coordinates` and
+    the dynamic level (``dynamic_laws.formation_coordinates``) use it.
+    """
+    R_t = R @ _transpose(R_star)
+    return R_t, T - matvec(R_t, T_star)
 
 
 def _from_formation_twist(omega_t, v_t, R_star, T_star):
@@ -269,9 +289,7 @@ def _law_twists(
             G_star = G_star.take(agents, axis=0)
             Rs, Ts = G_star[:, :3, :3], G_star[:, :3, 3]
     if G_star is not None:
-        # G~ = G G*^-1 = [[R R*^T, T - R R*^T T*], [0, 1]]
-        R_c = R_c @ _transpose(Rs)
-        T_c = T_c - matvec(R_c, Ts)
+        R_c, T_c = _formation_coordinates(R_c, T_c, Rs, Ts)  # G~ = G G*^-1
 
     y_c = None
     if kind == "first_absolute":
@@ -541,9 +559,20 @@ def _pose_pair(G, G_star, name: str, check: bool):
 
 
 def to_formation_coordinates(G, G_star, *, check: bool = True) -> np.ndarray:
-    """Formation coordinates ``G~_i = G_i G_i*^-1`` of poses ``G`` and desired poses ``G_star``."""
+    """Formation coordinates ``G~_i = G_i G_i*^-1`` of poses ``G`` and desired poses ``G_star``.
+
+    ``G``, ``G_star``: ``(..., 4, 4)`` of one shape; ``R~ = R R*^T`` and ``T~ = T - R~ T*``.
+    With ``check=False`` nothing is validated (``G`` may hold measured, noisy matrices).
+    """
     G, G_star = _pose_pair(G, G_star, "G", check)
-    return G @ se3_inverse(G_star, check=False)
+    R_t, T_t = _formation_coordinates(
+        G[..., :3, :3], G[..., :3, 3], G_star[..., :3, :3], G_star[..., :3, 3]
+    )
+    G_t = np.zeros(G.shape)
+    G_t[..., :3, :3] = R_t
+    G_t[..., :3, 3] = T_t
+    G_t[..., 3, 3] = 1.0
+    return G_t
 
 
 def from_formation_coordinates(G_tilde, G_star, *, check: bool = True) -> np.ndarray:

@@ -464,7 +464,9 @@ def test_bad_inertia_mass_and_shapes_raise():
     np.fill_diagonal(no_loops, 0.0)
     with pytest.raises(ValueError, match="self-loops"):
         dl.omega_bar(G, omega, no_loops)
-    with pytest.raises(ValueError, match=r"G_star must have shape \(3, 4, 4\)"):
+    with pytest.raises(
+        ValueError, match=r"G_star must have shape \(num_agents, 4, 4\) = \(3, 4, 4\)"
+    ):
         dl.dynamic_wrench(spec, G, omega, v, A, J, m, np.tile(np.eye(4), (2, 1, 1)))
     with pytest.raises(ValueError, match="not a rotation matrix"):
         dl.torque_law_absolute(1.1 * G[:, :3, :3], omega, A, J)
