@@ -175,23 +175,22 @@ def check_instance(value, cls: type, name: str):
 
 def check_positive(value, name: str) -> float:
     """A finite, strictly positive float."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"{name} must be a positive number, got {value!r}") from error
-    if not np.isfinite(x) or x <= 0:
-        raise ValueError(f"{name} must be a finite positive number, got {value!r}")
-    return x
+    return _check_number(value, name, "positive")
 
 
 def check_nonnegative(value, name: str) -> float:
     """A finite float >= 0."""
+    return _check_number(value, name, "non-negative")
+
+
+def _check_number(value, name: str, sign: str) -> float:
+    """``value`` as a finite float that is ``"positive"`` (> 0) or ``"non-negative"`` (>= 0)."""
     try:
         x = float(value)
     except (TypeError, ValueError) as error:
-        raise ValueError(f"{name} must be a non-negative number, got {value!r}") from error
-    if not np.isfinite(x) or x < 0:
-        raise ValueError(f"{name} must be a finite non-negative number, got {value!r}")
+        raise ValueError(f"{name} must be a {sign} number, got {value!r}") from error
+    if not np.isfinite(x) or x < 0 or (x == 0 and sign == "positive"):
+        raise ValueError(f"{name} must be a finite {sign} number, got {value!r}")
     return x
 
 

@@ -279,6 +279,13 @@ def _vectors(value, num_agents, name):
     return x
 
 
+def _checked_states(G, omega, v, A):
+    """``(G (n, 4, 4), omega (n, 3), v (n, 3), EdgeList)``, validated, n from ``G``."""
+    G = check_pose_stack(G, "G")
+    n = G.shape[0]
+    return G, _vectors(omega, n, "omega"), _vectors(v, n, "v"), _edges(A, n)
+
+
 def _rotations_of(G_or_R, name):
     """Rotations ``(n, 3, 3)`` from poses ``(n, 4, 4)`` or rotations ``(n, 3, 3)``."""
     M = as_float_array(G_or_R, name)
@@ -578,13 +585,10 @@ def force_law(G, omega, v, A, mass, gain) -> np.ndarray:
     ``f_i = m_i(-k_i v-bar_i + sum_j a_ij R_i^T (R_j v_j - R_i v_i)
     - sum_j a_ij omega_i^ R_i^T (T_j - T_i) + omega_i^ v_i)``.
     """
-    G = check_pose_stack(G, "G")
+    G, omega, v, edges = _checked_states(G, omega, v, A)
     n = G.shape[0]
-    omega = _vectors(omega, n, "omega")
-    v = _vectors(v, n, "v")
     m = check_masses(mass, n)
     k = check_gains(gain, n)
-    edges = _edges(A, n)
     f = _force(m, omega, v, translation_acceleration(G, omega, v, edges, k))
     f[~_active(edges)] = 0.0
     return f
@@ -644,13 +648,10 @@ def dynamic_wrench(
     """
     if check:
         spec = dataclasses.replace(spec).validate(path="spec")
-        G = check_pose_stack(G, "G")
+        G, omega, v, edges = _checked_states(G, omega, v, edges)
         n = G.shape[0]
-        omega = _vectors(omega, n, "omega")
-        v = _vectors(v, n, "v")
         inertia = check_inertia(inertia, n)
         mass = check_masses(mass, n)
-        edges = _edges(edges, n)
         G_star = check_formation(G_star, n, "G_star")
     n = G.shape[0]
     if G_star is None:

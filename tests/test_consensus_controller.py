@@ -4,6 +4,7 @@ import zlib
 
 import numpy as np
 import pytest
+from law_reference import public_law_twists
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Multiplexer
@@ -59,31 +60,6 @@ def evaluate(dut, G_bus, A):
     return dut.get_twist_output_port().Eval(context)
 
 
-def public_law(spec, G, A):
-    """The law through the public (checked) functions of laws.py, with the gains applied."""
-    if spec.kind == "first_absolute":
-        xi = laws.first_law_absolute(G, A)
-    elif spec.kind == "first_relative":
-        xi = laws.first_law_relative(G, A)
-    else:
-        R = G[:, :3, :3]
-        rotation = {
-            "absolute": laws.rotation_law_absolute,
-            "relative": laws.rotation_law_relative,
-            "feedback_linearized": laws.feedback_linearized_rotation_law,
-        }
-        translation = {
-            "absolute": laws.translation_law_absolute,
-            "relative": laws.translation_law_relative,
-        }
-        xi = np.zeros((G.shape[0], 6))
-        if spec.rotation != "none":
-            xi += rotation[spec.rotation](R, A, spec.representation)
-        if spec.translation != "none":
-            xi += translation[spec.translation](G, A)
-    return xi * np.repeat([spec.rotation_gain, spec.translation_gain], 3)
-
-
 def test_ports_and_feedthrough():
     dut = ConsensusController(agent_index=1, num_agents=N, law=laws.LawSpec())
     assert [dut.get_input_port(k).get_name() for k in range(2)] == ["poses", "adjacency"]
@@ -106,9 +82,9 @@ def test_output_is_row_i_of_the_law(spec, use_formation):
     # The same twist through the public functions (independent of the edge-list fast path).
     if use_formation:
         G_tilde = laws.to_formation_coordinates(G, G_star)
-        public = laws.twist_from_formation_twist(public_law(spec, G_tilde, A), G_star)
+        public = laws.twist_from_formation_twist(public_law_twists(spec, G_tilde, A), G_star)
     else:
-        public = public_law(spec, G, A)
+        public = public_law_twists(spec, G, A)
     np.testing.assert_allclose(reference, public, atol=1e-12)
     for i in range(N):
         dut = ConsensusController(agent_index=i, num_agents=N, law=spec, formation=formation)

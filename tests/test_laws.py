@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from law_reference import public_law_twists
 from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
 
@@ -78,73 +79,57 @@ def se3_vee(M):
     return np.array([M[2, 1], M[0, 2], M[1, 0], M[0, 3], M[1, 3], M[2, 3]])
 
 
-def ref_first_absolute(G, A, inverse=np.linalg.inv):
-    n = len(G)
-    out = np.zeros((n, 6))
+def ref_edge_sum(A, term, size):
+    """``out_i = sum_j a_ij term(i, j)`` by a double loop over the dense matrix."""
+    n = len(A)
+    out = np.zeros((n, size))
     for i in range(n):
-        M = np.zeros((4, 4))
         for j in range(n):
             if A[i, j] > 0:
-                M += A[i, j] * ((G[j] - G[i]) + (inverse(G[i]) - inverse(G[j])))
-        assert_se3_matrix(M)
-        out[i] = se3_vee(M)
+                out[i] += A[i, j] * term(i, j)
     return out
+
+
+def ref_matrix_law(G, A, term):
+    """Twists of a 4x4 law ``sum_j a_ij term(i, j)``, checked to lie in se(3)."""
+    sums = ref_edge_sum(A, lambda i, j: term(i, j).ravel(), 16).reshape(-1, 4, 4)
+    for M in sums:
+        assert_se3_matrix(M)
+    return np.array([se3_vee(M) for M in sums])
+
+
+def ref_first_absolute(G, A, inverse=np.linalg.inv):
+    return ref_matrix_law(G, A, lambda i, j: (G[j] - G[i]) + (inverse(G[i]) - inverse(G[j])))
 
 
 def ref_first_relative(G, A, inverse=np.linalg.inv):
-    n = len(G)
-    out = np.zeros((n, 6))
-    for i in range(n):
-        M = np.zeros((4, 4))
-        for j in range(n):
-            if A[i, j] > 0:
-                G_ij = inverse(G[i]) @ G[j]
-                G_ji = inverse(G[j]) @ G[i]  # = G_ij^-1
-                M += A[i, j] * (G_ij - G_ji)
-        assert_se3_matrix(M)
-        out[i] = se3_vee(M)
-    return out
+    # G_ij - G_ij^-1 with G_ij^-1 = G_j^-1 G_i
+    return ref_matrix_law(G, A, lambda i, j: inverse(G[i]) @ G[j] - inverse(G[j]) @ G[i])
+
+
+def _angular(term):
+    return lambda i, j: np.concatenate([term(i, j), np.zeros(3)])
+
+
+def _linear(term):
+    return lambda i, j: np.concatenate([np.zeros(3), term(i, j)])
 
 
 def ref_rotation_absolute(R, A, name):
-    n = len(R)
-    y = [ref_y(R[k], name) for k in range(n)]
-    out = np.zeros((n, 6))
-    for i in range(n):
-        for j in range(n):
-            if A[i, j] > 0:
-                out[i, :3] += A[i, j] * (y[j] - y[i])
-    return out
+    y = [ref_y(R[k], name) for k in range(len(R))]
+    return ref_edge_sum(A, _angular(lambda i, j: y[j] - y[i]), 6)
 
 
 def ref_rotation_relative(R, A, name):
-    n = len(R)
-    out = np.zeros((n, 6))
-    for i in range(n):
-        for j in range(n):
-            if A[i, j] > 0:
-                out[i, :3] += A[i, j] * ref_y(R[i].T @ R[j], name)
-    return out
+    return ref_edge_sum(A, _angular(lambda i, j: ref_y(R[i].T @ R[j], name)), 6)
 
 
 def ref_translation_absolute(G, A):
-    n = len(G)
-    out = np.zeros((n, 6))
-    for i in range(n):
-        for j in range(n):
-            if A[i, j] > 0:
-                out[i, 3:] += A[i, j] * (G[j, :3, 3] - G[i, :3, 3])
-    return out
+    return ref_edge_sum(A, _linear(lambda i, j: G[j, :3, 3] - G[i, :3, 3]), 6)
 
 
 def ref_translation_relative(G, A):
-    n = len(G)
-    out = np.zeros((n, 6))
-    for i in range(n):
-        for j in range(n):
-            if A[i, j] > 0:
-                out[i, 3:] += A[i, j] * G[i, :3, :3].T @ (G[j, :3, 3] - G[i, :3, 3])
-    return out
+    return ref_edge_sum(A, _linear(lambda i, j: G[i, :3, :3].T @ (G[j, :3, 3] - G[i, :3, 3])), 6)
 
 
 def noisy_inverse(G):
@@ -417,31 +402,6 @@ def _with_gains(spec):
     ).validate()
 
 
-def expected_twists(spec, G, A):
-    """The law of ``spec`` composed from the public functions, gains applied."""
-    R = G[:, :3, :3]
-    if spec.kind == "first_absolute":
-        xi = laws.first_law_absolute(G, A)
-    elif spec.kind == "first_relative":
-        xi = laws.first_law_relative(G, A)
-    else:
-        rotation = {
-            "absolute": laws.rotation_law_absolute,
-            "relative": laws.rotation_law_relative,
-            "feedback_linearized": laws.feedback_linearized_rotation_law,
-        }
-        translation = {
-            "absolute": laws.translation_law_absolute,
-            "relative": laws.translation_law_relative,
-        }
-        xi = np.zeros((len(G), 6))
-        if spec.rotation != "none":
-            xi += rotation[spec.rotation](R, A, spec.representation)
-        if spec.translation != "none":
-            xi += translation[spec.translation](G, A)
-    return xi * np.repeat([spec.rotation_gain, spec.translation_gain], 3)
-
-
 @pytest.mark.parametrize("spec", SPECS, ids=[s.describe() for s in SPECS])
 @pytest.mark.parametrize("n", [1, 5, 12])
 def test_evaluate_law_matches_public_functions(spec, n):
@@ -452,10 +412,12 @@ def test_evaluate_law_matches_public_functions(spec, n):
     G_star = random_poses(n, rng, max_angle=0.2)
     full = EdgeList.from_adjacency(A)
 
-    np.testing.assert_allclose(evaluate_law(spec, G, full), expected_twists(spec, G, A), atol=1e-12)
+    np.testing.assert_allclose(
+        evaluate_law(spec, G, full), public_law_twists(spec, G, A), atol=1e-12
+    )
     # formation: the law on G~ = G G*^-1, gains on xi~, mapped back
     G_tilde = laws.to_formation_coordinates(G, G_star)
-    expected = laws.twist_from_formation_twist(expected_twists(spec, G_tilde, A), G_star)
+    expected = laws.twist_from_formation_twist(public_law_twists(spec, G_tilde, A), G_star)
     with_formation = evaluate_law(spec, G, full, G_star)
     np.testing.assert_allclose(with_formation, expected, atol=1e-12)
     # per-agent controllers: one row each, stacked, equal the swarm evaluation
