@@ -660,7 +660,9 @@ def test_real_campaign_two_workers_end_to_end(tmp_path):
     from drake_consensus.scenario import load_scenario
 
     store = tmp_path / "real.jsonl"
-    summary = run_campaign(REAL_SCENARIO, runs=4, workers=2, store=store, progress=False)
+    summary = run_campaign(
+        REAL_SCENARIO, runs=4, workers=2, store=store, progress=False, path="single"
+    )
     assert [r.run_index for r in summary.records] == [0, 1, 2, 3]
     assert summary.header["run_function"] == "drake_consensus.montecarlo:default_run_function"
     assert summary.header["campaign_seed"] == 17
@@ -688,6 +690,16 @@ def test_real_campaign_two_workers_end_to_end(tmp_path):
     before = store.read_bytes()
     again = run_campaign(load_scenario(REAL_SCENARIO), runs=4, store=store, progress=False)
     assert store.read_bytes() == before and _outcomes(again) == _outcomes(summary)
+    # The default (ensemble) path: the same classes; the final disagreements agree to the
+    # integrator's accuracy (1e-6, the numbers are O(1) at t = 0).
+    ensemble = run_campaign(REAL_SCENARIO, runs=4, workers=2, progress=False)
+    classes = [(r.success, r.failure_class) for r in summary.records]
+    assert [(r.success, r.failure_class) for r in ensemble.records] == classes
+    for a, b in zip(ensemble.records, summary.records, strict=True):
+        assert a.final_time == b.final_time
+        assert a.initial_rotation_disagreement == b.initial_rotation_disagreement
+        assert abs(a.final_rotation_disagreement - b.final_rotation_disagreement) < 1e-5
+        assert abs(a.final_translation_disagreement - b.final_translation_disagreement) < 1e-5
 
 
 def test_real_cli_with_a_yaml_file(tmp_path, capsys):
