@@ -169,6 +169,7 @@ def run_stored_campaign(
         criterion=criterion,
         on_error="record",
         progress=progress,
+        progress_label=name,
     )
     times, rotation, translation, indices = load_traces(trace_dir, summary.records)
     if len(indices):

@@ -15,6 +15,8 @@ Subcommands:
   campaign (:func:`drake_consensus.montecarlo.run_campaign`) with its store in
   ``DIR/campaign.jsonl`` (resumed when run again), a table on stdout, ``summary.json`` and
   ``histograms.png`` in DIR; exit 130 when interrupted (finished runs are kept);
+  ``--scheduler tcp://HOST:PORT`` runs it on a Dask cluster, ``--path single`` one simulation
+  per run (default: the vectorized ensemble when the scenario allows it);
 - ``reproduce [--output DIR] [--quick] [--workers K] [--only NAME ...]``: the paper's experiments
   (:func:`drake_consensus.experiments.reproduce`); exit 130 when interrupted (campaign stores
   resume).
@@ -38,7 +40,14 @@ import warnings
 from . import plotting
 from .build import build_diagram
 from .experiments import EXPERIMENTS, QUICK_RUNS, reproduce
-from .montecarlo import INTERVAL_METHODS, CampaignInterrupted, SuccessCriterion, run_campaign
+from .montecarlo import (
+    INTERVAL_METHODS,
+    MAX_CHUNK,
+    PATHS,
+    CampaignInterrupted,
+    SuccessCriterion,
+    run_campaign,
+)
 from .scenario import dump_scenario, load_scenario
 from .simulation import simulate
 from .visualization import animate_result
@@ -152,6 +161,32 @@ def _add_montecarlo(subparsers):
         help="a run that raises stops the campaign (raise) or is stored as class 'error' (record)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="tcp://HOST:PORT",
+        help="run the chunks on the workers of this running Dask scheduler (needs the "
+        "'distributed' package; --workers is then ignored)",
+    )
+    p.add_argument(
+        "--path",
+        choices=PATHS,
+        default="auto",
+        help="auto (default): many runs in one vectorized simulation when the scenario allows "
+        "it (kinematic, continuous measurement, fixed graph); single: one simulation per run",
+    )
+    p.add_argument(
+        "--no-early-stop",
+        action="store_true",
+        help="integrate every run to the horizon (default: law (10) runs stop once decided)",
+    )
+    p.add_argument(
+        "--chunk-size",
+        type=int,
+        default=None,
+        metavar="N",
+        help=f"runs per vectorized chunk (default: at most {MAX_CHUNK}, a multiple of the workers)",
+    )
     p.set_defaults(func=_montecarlo_command)
 
 
@@ -328,6 +363,10 @@ def _montecarlo_command(args) -> int:
             on_error=args.on_error,
             confidence=args.confidence,
             interval_method=args.interval,
+            scheduler=args.scheduler,
+            path=args.path,
+            early_stop=False if args.no_early_stop else "auto",
+            chunk_size=args.chunk_size,
         )
         status = 0
     except CampaignInterrupted as interrupted:

@@ -51,7 +51,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -80,6 +80,7 @@ from ._single_experiments import (
 from .montecarlo import DisagreementTrace, SuccessCriterion
 from .plotting import plot_campaign_evolution, plot_sampled, save_figure
 from .provenance import json_default, versions
+from .scenario import ScenarioWarning
 
 __all__ = [
     "EXPERIMENTS",
@@ -150,18 +151,27 @@ class TraceRecordingRun:
 
     directory: str
 
+    # What lets the campaign's ensemble path stand in for __call__ (montecarlo.run_campaign):
+    # the warnings simulate_quietly drops, and record_trace for the trace of each run.
+    ignored_warnings: ClassVar[tuple] = (ScenarioWarning,)
+
     def __call__(self, scenario):
         result = simulate_quietly(scenario)
-        rotation = result.max_geodesic_disagreement()
-        translation = result.translation_disagreement()
+        trace = DisagreementTrace(
+            result.times, result.max_geodesic_disagreement(), result.translation_disagreement()
+        )
+        self.record_trace(scenario, trace)
+        return trace
+
+    def record_trace(self, scenario, trace) -> None:
+        """Write ``trace`` (a ``DisagreementTrace``) as ``<directory>/seed_<seed>.npz``."""
         path = Path(self.directory) / f"seed_{int(scenario.seed)}.npz"
         path.parent.mkdir(parents=True, exist_ok=True)
         temporary = path.with_suffix(".tmp.npz")
         np.savez_compressed(
-            temporary, times=result.times, rotation=rotation, translation=translation
+            temporary, times=trace.times, rotation=trace.rotation, translation=trace.translation
         )
         os.replace(temporary, path)
-        return DisagreementTrace(result.times, rotation, translation)
 
     def __repr__(self) -> str:
         return "drake_consensus.experiments.TraceRecordingRun()"
@@ -346,6 +356,9 @@ EXPERIMENTS: dict[str, Callable[..., ExperimentReport]] = {
 }
 """The experiments by name, in the order :func:`reproduce` runs them."""
 
+_CAMPAIGN_EXPERIMENTS = ("montecarlo_haar", "montecarlo_ball", "sampled_noisy_switching")
+"""The experiments that run Monte Carlo campaigns (they take ``progress=``)."""
+
 
 def _check_only(only) -> list[str]:
     if only is None:
@@ -397,8 +410,10 @@ def reproduce(
         if echo:
             print(f"reproduce: running {name} ...", file=sys.stderr, flush=True)
         t0 = time.perf_counter()
+        # The campaigns show a progress bar per campaign (runs, successes, time left).
+        extra = {"progress": True} if echo and name in _CAMPAIGN_EXPERIMENTS else {}
         report = EXPERIMENTS[name](
-            output, quick=quick, workers=int(workers), diagrams_dir=diagrams_dir
+            output, quick=quick, workers=int(workers), diagrams_dir=diagrams_dir, **extra
         )
         report.seconds = time.perf_counter() - t0
         reports.append(report)

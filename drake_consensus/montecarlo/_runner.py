@@ -25,6 +25,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from tqdm import tqdm
+
 from .._checks import check_choice, check_count
 from ..provenance import versions
 from ._criteria import DisagreementTrace, RunRecord, SuccessCriterion, trace_from_result
@@ -40,11 +42,6 @@ from ._seeds import (
 )
 from ._statistics import INTERVAL_METHODS, CampaignSummary
 from ._store import STORE_FORMAT, Store, check_header, scenario_text
-
-try:
-    from tqdm import tqdm
-except ImportError:  # optional: progress lines on stderr instead
-    tqdm = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -177,38 +174,38 @@ class CampaignInterrupted(KeyboardInterrupt):
 
 
 class _Progress:
-    """tqdm when importable, else a line on stderr about every 5 % (or 2 s)."""
+    """A tqdm bar on stderr: runs done of the total, successes among them, rate and time left.
 
-    def __init__(self, total: int, initial: int, enabled: bool):
+    ``label`` names the campaign (``reproduce`` shows one bar per campaign). The bar counts
+    stored runs as done from the start; successes count every finished run of the summary.
+    """
+
+    def __init__(self, total: int, initial: int, enabled: bool, label: str = "montecarlo"):
         self.total, self.done, self.successes = total, initial, 0
         self.enabled = enabled and initial < total
         self._bar = None
-        self._start = self._last = time.monotonic()
-        if not self.enabled:
-            return
-        if tqdm is None:
-            print(f"montecarlo: {initial}/{total} runs done, running the rest", file=sys.stderr)
-        else:
-            self._bar = tqdm(total=total, initial=initial, unit="run", desc="montecarlo")
+        if self.enabled:
+            self._bar = tqdm(
+                total=total,
+                initial=initial,
+                unit="run",
+                desc=label,
+                file=sys.stderr,
+                dynamic_ncols=True,
+            )
+
+    def start(self, successes: int) -> None:
+        """Count the ``successes`` of the runs already in the store."""
+        self.successes = successes
+        if self._bar is not None:
+            self._bar.set_postfix(successes=self.successes)
 
     def update(self, record: RunRecord) -> None:
         self.done += 1
         self.successes += record.success
-        if not self.enabled:
-            return
         if self._bar is not None:
-            self._bar.set_postfix(consensus=self.successes, refresh=False)
+            self._bar.set_postfix(successes=self.successes, refresh=False)
             self._bar.update(1)
-            return
-        now = time.monotonic()
-        step = max(1, self.total // 20)
-        if self.done == self.total or self.done % step == 0 or now - self._last > 2.0:
-            self._last = now
-            print(
-                f"montecarlo: {self.done}/{self.total} runs done ({self.successes} reached "
-                f"consensus in this session), {now - self._start:.1f} s",
-                file=sys.stderr,
-            )
 
     def close(self) -> None:
         if self._bar is not None:
@@ -234,6 +231,7 @@ def run_campaign(
     early_stop: bool | str = "auto",
     chunk_size: int | None = None,
     scheduler=None,
+    progress_label: str = "montecarlo",
 ) -> CampaignSummary:
     """Run runs ``0 .. runs-1`` of a campaign (those not already in ``store``) and summarize them.
 
@@ -247,7 +245,7 @@ def run_campaign(
         run_function: scenario -> result (see the module docstring); default
             :func:`default_run_function` (``simulate``).
         horizon: overrides ``scenario.horizon`` (seconds).
-        progress: show a progress bar (tqdm if importable, else lines on stderr).
+        progress: show a progress bar on stderr (tqdm: runs done, successes, time left).
         criterion: the :class:`SuccessCriterion` (default tolerances 1e-3 rad, 1e-3 m).
         on_error: ``"raise"`` (default: a run that raises stops the campaign, finished runs are
             kept, that run is retried on resume) or ``"record"`` (store it as class "error").
@@ -265,6 +263,7 @@ def run_campaign(
         scheduler: None (local processes), or the address of a running Dask scheduler
             (``"tcp://HOST:PORT"``) or a ``distributed.Client``: chunks then run on the
             cluster's workers (``workers`` is ignored) and stream into the same store.
+        progress_label: the progress bar's label (e.g. the campaign's name).
 
     Returns:
         The :class:`CampaignSummary` of run indices ``0 .. runs-1`` (stored and new ones).
@@ -366,7 +365,8 @@ def run_campaign(
             kept = tuple(record for k, record in done.items() if k < runs)
             return CampaignSummary(header, kept, confidence, interval_method)
 
-        bar = _Progress(runs, runs - len(pending), progress)
+        bar = _Progress(runs, runs - len(pending), progress, progress_label)
+        bar.start(sum(record.success for k, record in done.items() if k < runs))
         try:
             if scheduler is None:
                 _dispatch(context, pending, workers, mp_context, finish, chunk_size)
