@@ -525,7 +525,8 @@ def formation_coordinates(G, omega, v, G_star):
     ``laws.formation_twist_from_twist``) applied to the poses and the body velocities.
     No validation; batched over any leading axes.
     """
-    G_t = to_formation_coordinates(G, G_star, check=False)
+    G_star_b = np.broadcast_to(G_star, np.shape(G))  # G may be a time series of the agents
+    G_t = to_formation_coordinates(G, G_star_b, check=False)
     xi_t = formation_twist_from_twist(np.concatenate([omega, v], axis=-1), G_star, check=False)
     return G_t, xi_t[..., :3], xi_t[..., 3:]
 
