@@ -85,8 +85,8 @@ class BuiltDiagram:
 def build_diagram(scenario: Scenario, *, realization: Realization | None = None) -> BuiltDiagram:
     """Build the closed-loop diagram of ``scenario`` (validated first) in its level's form.
 
-    ``realization`` defaults to ``scenario.realize(scenario)`` (pass one to reuse its draws; it
-    must be drawn for ``scenario``'s number of agents and level).
+    ``realization`` defaults to :func:`drake_consensus.scenario.realize` of the scenario (pass
+    one to reuse its draws; it must be drawn for the scenario's number of agents and level).
     """
     if not isinstance(scenario, Scenario):
         raise ValueError(f"scenario must be a scenario.Scenario, got {type(scenario).__name__}")
