@@ -29,9 +29,11 @@ Formation (Section 3.2): ``G~_i = G_i G_i*^-1`` (:func:`to_formation_coordinates
 formation ``G_i^-1 G_j = G_i*^-1 G_j*``. A consensus law evaluated on the ``G~`` gives ``xi~``,
 mapped back by :func:`twist_from_formation_twist`.
 
-:class:`LawSpec` names a law (it is the scenario's ``law:`` block) and :func:`evaluate_law`
-is the single unchecked evaluation entry point; :func:`evaluate_law_packed` is the same on
-the packed pose bus, read in place (what the leaf systems call). The kernel touches only the
+:class:`LawSpec` names a law (it is the scenario's ``law:`` block; ``kind="custom"`` names a
+researcher's own law ``f(G, edges) -> twists``, :mod:`~drake_consensus.custom_laws`, and
+:func:`register_law` registers one by name) and :func:`evaluate_law` is the single unchecked
+evaluation entry point of built-in and custom laws alike; :func:`evaluate_law_packed` is the
+same on the packed pose bus, read in place (what the leaf systems call). The kernel touches only the
 agents in the edge list and uses the structure the :class:`~drake_consensus.edges.EdgeList`
 derives once (agent set, edge positions, reduction slices), so its cost per evaluation is a
 fixed number of vectorized operations over the edges.
@@ -52,6 +54,7 @@ from ._checks import (
     check_rotation_stack,
     check_trailing_shape,
 )
+from .custom_laws import register_law, resolve_law_function
 from .edges import EdgeList
 from .graphs import check_adjacency
 from .layout import POSE_SIZE
@@ -72,6 +75,7 @@ __all__ = [
     "first_law_relative",
     "formation_twist_from_twist",
     "from_formation_coordinates",
+    "register_law",
     "rotation_law_absolute",
     "rotation_law_relative",
     "to_formation_coordinates",
@@ -80,8 +84,9 @@ __all__ = [
     "twist_from_formation_twist",
 ]
 
-LAW_KINDS = ("first_absolute", "first_relative", "second")
-"""``LawSpec.kind``: law (9), law (10), or the second laws (11)-(14) chosen part by part."""
+LAW_KINDS = ("first_absolute", "first_relative", "second", "custom")
+"""``LawSpec.kind``: law (9), law (10), the second laws (11)-(14) chosen part by part, or a
+custom law (``LawSpec.function``, see :mod:`drake_consensus.custom_laws`)."""
 ROTATION_LAWS = ("absolute", "relative", "feedback_linearized", "none")
 """``LawSpec.rotation`` for ``kind="second"``: (11), (12), feedback-linearized (11), omega = 0."""
 TRANSLATION_LAWS = ("absolute", "relative", "none")
@@ -114,7 +119,8 @@ class LawSpec:
     call :meth:`validate`.
 
     Attributes:
-        kind: ``"first_absolute"`` (9), ``"first_relative"`` (10) or ``"second"`` (11)-(14).
+        kind: ``"first_absolute"`` (9), ``"first_relative"`` (10), ``"second"`` (11)-(14) or
+            ``"custom"`` (the law ``function`` names).
         rotation: for ``"second"``: ``"absolute"`` (11), ``"relative"`` (12),
             ``"feedback_linearized"`` (remark in Section 6.1) or ``"none"`` (omega = 0).
         translation: for ``"second"``: ``"absolute"`` (13), ``"relative"`` (14) or ``"none"``.
@@ -124,6 +130,11 @@ class LawSpec:
         translation_gain: positive factor on v (1/s). Both gains multiply the consensus
             twist of every kind; in formation mode they multiply the formation twist
             ``xi~`` before it is mapped back, so that ``G~`` follows the gained consensus law.
+        function: for ``"custom"`` only (empty otherwise): the law ``f(G, edges) -> twists``
+            as ``"package.module:function"``, ``"path/to/file.py:function"`` or a name given
+            to :func:`register_law` (:mod:`drake_consensus.custom_laws`). It sees the poses
+            (in formation coordinates when a formation is set) as the built-in laws do, and
+            the gains and formation map apply to its twists as to theirs.
     """
 
     kind: str = "first_absolute"
@@ -132,6 +143,7 @@ class LawSpec:
     representation: str = "axis_angle"
     rotation_gain: float = 1.0
     translation_gain: float = 1.0
+    function: str = ""
 
     def validate(self, path: str = "LawSpec") -> "LawSpec":
         """Raise ValueError naming the first bad field; return ``self``.
@@ -141,12 +153,22 @@ class LawSpec:
         """
         check_choice(self.kind, LAW_KINDS, f"{path}.kind")
         check_law_fields(self, path, rotations=ROTATION_LAWS, translations=TRANSLATION_LAWS)
+        if self.kind == "custom":
+            resolve_law_function(self.function, key=f"{path}.function")
+        elif self.function != "":
+            raise ValueError(
+                f"{path}.function is {self.function!r}, but {path}.kind is {self.kind!r}: a "
+                f"function is used with {path}.kind 'custom' only (leave it empty)"
+            )
         return self
 
     def describe(self) -> str:
-        """A short label: ``"law (9)"``, ``"laws (12)+(14), axis_angle"``, gains if not 1."""
+        """A short label: ``"law (9)"``, ``"laws (12)+(14), axis_angle"``,
+        ``"custom law mymodule:my_law"``; gains if not 1."""
         if self.kind in ("first_absolute", "first_relative"):
             text = f"law {_EQUATION[self.kind]}"
+        elif self.kind == "custom":
+            text = f"custom law {self.function}"
         else:
             parts = []
             if self.rotation != "none":
@@ -364,9 +386,12 @@ def evaluate_law(spec: LawSpec, G, edges: EdgeList, G_star=None) -> np.ndarray:
 
     The unchecked fast path of the leaf systems: ``spec`` is not validated (call
     :meth:`LawSpec.validate` once, when building) except that unknown names raise. Only the
-    agents that appear in ``edges`` are read, so an EdgeList restricted to one receiver
-    (``EdgeList.from_adjacency(A, receivers=[i])``) costs O(deg_i); rows of agents without
-    edges are zero.
+    agents that appear in ``edges`` are read, so the edges into one agent
+    (``edges.neighbourhood(i)``) cost O(deg_i) and give row i of the law over all edges, bit
+    for bit; rows of agents without edges are zero. A custom law (``kind="custom"``) is called
+    as ``f(G, edges)`` (:mod:`~drake_consensus.custom_laws`); a wrong shape, a non-finite row
+    of a receiver or an exception inside it is a ValueError naming the reference and the
+    agents.
 
     ``G`` may hold measured, noisy matrices that are not in SE(3): laws (9), (10) use them as
     they are (with ``G^-1 := [[R^T, -R^T T], [0, 1]]``) and return the skew part of the rotation
@@ -379,19 +404,7 @@ def evaluate_law(spec: LawSpec, G, edges: EdgeList, G_star=None) -> np.ndarray:
     if not isinstance(edges, EdgeList):
         edges = EdgeList.from_adjacency(edges, check=False)
     G = np.asarray(G, dtype=float)
-    rep = get_representation(spec.representation) if spec.kind == "second" else None
-    return _law_twists(
-        spec.kind,
-        spec.rotation,
-        spec.translation,
-        rep,
-        G[:, :3, :3],
-        G[:, :3, 3],
-        edges,
-        G_star,
-        float(spec.rotation_gain),
-        float(spec.translation_gain),
-    )
+    return _evaluate(spec, G[:, :3, :3], G[:, :3, 3], edges, G_star)
 
 
 def evaluate_law_packed(spec: LawSpec, poses, edges: EdgeList, G_star=None) -> np.ndarray:
@@ -402,19 +415,92 @@ def evaluate_law_packed(spec: LawSpec, poses, edges: EdgeList, G_star=None) -> n
     systems' fast path. Same semantics and the same unchecked contract as :func:`evaluate_law`.
     """
     rows = np.asarray(poses, dtype=float).reshape(-1, POSE_SIZE)
+    return _evaluate(spec, rows[:, :9].reshape(-1, 3, 3), rows[:, 9:], edges, G_star)
+
+
+def _evaluate(spec: LawSpec, R, T, edges: EdgeList, G_star) -> np.ndarray:
+    """The law ``spec`` at rotations ``R (n, 3, 3)`` and translations ``T (n, 3)``."""
+    if spec.kind == "custom":
+        return _custom_law_twists(spec, R, T, edges, G_star)
     rep = get_representation(spec.representation) if spec.kind == "second" else None
     return _law_twists(
         spec.kind,
         spec.rotation,
         spec.translation,
         rep,
-        rows[:, :9].reshape(-1, 3, 3),
-        rows[:, 9:],
+        R,
+        T,
         edges,
         G_star,
         float(spec.rotation_gain),
         float(spec.translation_gain),
     )
+
+
+def _agents_text(agents) -> str:
+    """``"agent 3"``, ``"agents [0, 4]"`` or ``"12 agents ([0, 1, 2, ...])"``."""
+    agents = [int(a) for a in agents]
+    if len(agents) == 1:
+        return f"agent {agents[0]}"
+    if len(agents) <= 8:
+        return f"agents {agents}"
+    return f"{len(agents)} agents ({str(agents[:3])[:-1]}, ...])"
+
+
+def _custom_law_twists(spec: LawSpec, R, T, edges: EdgeList, G_star) -> np.ndarray:
+    """Twists ``(n, 6)`` of the custom law ``spec.function``: gains, formation and zero rows of
+    non-receivers as for the built-in laws; its output checked."""
+    reference = spec.function
+    function = resolve_law_function(reference, key="LawSpec.function")
+    n = edges.num_agents
+    if G_star is not None:
+        G_star = np.asarray(G_star, dtype=float)
+        Rs, Ts = G_star[:, :3, :3], G_star[:, :3, 3]
+        R, T = _formation_coordinates(R, T, Rs, Ts)  # G~ = G G*^-1
+    G = np.zeros((n, 4, 4))
+    G[:, :3, :3] = R
+    G[:, :3, 3] = T
+    G[:, 3, 3] = 1.0
+    receivers, _ = edges.first_edges
+    expected = f"body twists [omega; v] of shape (n, 6) = ({n}, 6)"
+    try:
+        out = function(G, edges)
+    except Exception as error:
+        raise ValueError(
+            f"custom law {reference!r} raised {type(error).__name__} when evaluated for "
+            f"{_agents_text(receivers)}: {error} (expected f(G, edges) -> {expected})"
+        ) from error
+    try:
+        xi = np.array(out, dtype=float)  # a copy: the rows of non-receivers are zeroed below
+    except (TypeError, ValueError) as error:
+        raise ValueError(
+            f"custom law {reference!r} returned {type(out).__name__} for "
+            f"{_agents_text(receivers)}, expected {expected}"
+        ) from error
+    if xi.shape != (n, 6):
+        raise ValueError(
+            f"custom law {reference!r} returned shape {xi.shape} for {_agents_text(receivers)}, "
+            f"expected {expected}"
+        )
+    finite = np.isfinite(xi[receivers]).all(axis=1)
+    if not finite.all():
+        bad = receivers[~finite]
+        raise ValueError(
+            f"custom law {reference!r} returned non-finite twists for {_agents_text(bad)}: "
+            f"row {int(bad[0])} is {xi[bad[0]].tolist()}, expected finite {expected}"
+        )
+    used = np.zeros(n, dtype=bool)
+    used[receivers] = True
+    xi[~used] = 0.0
+    if spec.rotation_gain != 1.0:
+        xi[:, :3] *= float(spec.rotation_gain)
+    if spec.translation_gain != 1.0:
+        xi[:, 3:] *= float(spec.translation_gain)
+    if G_star is not None:
+        xi[receivers] = _from_formation_twist(
+            xi[receivers, :3], xi[receivers, 3:], Rs[receivers], Ts[receivers]
+        )
+    return xi
 
 
 # ----------------------------------------------------------------------------------------------

@@ -549,7 +549,7 @@ def test_lawspec_loads_from_yaml():
 @pytest.mark.parametrize(
     ("fields", "match"),
     [
-        ({"kind": "third"}, r"LawSpec.kind must be one of \['first_absolute'"),
+        ({"kind": "third"}, r"LawSpec.kind must be one of \['custom', 'first_absolute'"),
         ({"rotation": "both"}, "LawSpec.rotation must be one of"),
         ({"translation": "world"}, "LawSpec.translation must be one of"),
         ({"representation": "euler"}, "LawSpec.representation: unknown representation 'euler'"),
