@@ -212,11 +212,16 @@ def union_graph(adjacencies) -> np.ndarray:
 
 
 def _as_generator(rng) -> np.random.Generator:
+    """``rng`` itself, or a generator seeded with the integer seed ``rng >= 0``."""
     if isinstance(rng, np.random.Generator):
         return rng
-    if isinstance(rng, int | np.integer) and not isinstance(rng, bool):
-        return np.random.default_rng(int(rng))
-    raise ValueError(f"rng must be a numpy.random.Generator or an int seed, got {rng!r}")
+    try:
+        seed = check_count(rng, "rng", minimum=0)
+    except ValueError:
+        raise ValueError(
+            f"rng must be a numpy.random.Generator or an int seed >= 0, got {rng!r}"
+        ) from None
+    return np.random.default_rng(seed)
 
 
 def _resolve_density(n: int, density, mean_degree) -> float:

@@ -309,7 +309,9 @@ def test_random_graph_rejects_bad_density(kwargs, match):
         (0, 0, "n must be an integer >= 1, got 0"),
         (2.5, 0, "n must be an integer >= 1, got 2.5"),
         (True, 0, "n must be an integer >= 1, got True"),
-        (3, "seed", "rng must be a numpy.random.Generator or an int seed"),
+        (3, "seed", "rng must be a numpy.random.Generator or an int seed >= 0, got 'seed'"),
+        (3, -1, "rng must be a numpy.random.Generator or an int seed >= 0, got -1"),
+        (3, 1.0, "rng must be a numpy.random.Generator or an int seed >= 0, got 1.0"),
     ],
 )
 def test_random_graph_rejects_bad_arguments(n, rng, match):

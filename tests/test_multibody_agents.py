@@ -186,7 +186,8 @@ def test_closed_loop_is_the_same_on_both_plants(rotation):
             "dynamic.plant": plant,
         }
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ScenarioWarning)  # Haar rotations: outside thm:5
+            # Haar rotations: outside the region of Proposition 26
+            warnings.simplefilter("ignore", ScenarioWarning)
             built = build_diagram(load_scenario("", overrides))
         assert isinstance(built.handles["agents"], list) == (plant == "rigid_body")
         out[plant] = simulate(built)

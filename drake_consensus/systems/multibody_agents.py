@@ -28,7 +28,7 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem
 
 from ..dynamic_laws import check_inertia
-from ..layout import POSE_SIZE, pack_poses, unpack_poses
+from ..layout import POSE_SIZE, TWIST_SIZE, WRENCH_SIZE, pack_poses, unpack_poses
 from ..lie import quaternion_to_rotation
 
 __all__ = [
@@ -87,7 +87,7 @@ class BodyWrenchToSpatialForces(LeafSystem):
         self._body_indices = [BodyIndex(int(b)) for b in body_indices]
         n = len(self._body_indices)
         self._n = n
-        self._wrenches = self.DeclareVectorInputPort("wrenches", 6 * n)
+        self._wrenches = self.DeclareVectorInputPort("wrenches", WRENCH_SIZE * n)
         self._poses = self.DeclareVectorInputPort("poses", POSE_SIZE * n)
         self._forces = self.DeclareAbstractOutputPort(
             "spatial_forces",
@@ -96,12 +96,15 @@ class BodyWrenchToSpatialForces(LeafSystem):
         )
 
     def get_wrenches_input_port(self):
+        """The ``wrenches`` input port (6 n, body frames)."""
         return self._wrenches
 
     def get_poses_input_port(self):
+        """The ``poses`` input port (12 n)."""
         return self._poses
 
     def get_spatial_forces_output_port(self):
+        """The ``spatial_forces`` output port (a list of n ExternallyAppliedSpatialForce)."""
         return self._forces
 
     def _CalcForces(self, context, output):
@@ -150,15 +153,20 @@ class MultibodyStateToBuses(LeafSystem):
         self._v_index = plant.num_positions() + v_start[:, None] + np.arange(6)
         self._state = self.DeclareVectorInputPort("state", plant.num_multibody_states())
         self._poses = self.DeclareVectorOutputPort("poses", POSE_SIZE * n, self._CalcPoses)
-        self._velocities = self.DeclareVectorOutputPort("velocities", 6 * n, self._CalcVelocities)
+        self._velocities = self.DeclareVectorOutputPort(
+            "velocities", TWIST_SIZE * n, self._CalcVelocities
+        )
 
     def get_state_input_port(self):
+        """The ``state`` input port (the plant's ``[q; v]``)."""
         return self._state
 
     def get_poses_output_port(self):
+        """The ``poses`` output port (12 n)."""
         return self._poses
 
     def get_velocities_output_port(self):
+        """The ``velocities`` output port (6 n, body twists ``[omega_i; v_i]``)."""
         return self._velocities
 
     def _rotations(self, x):
