@@ -41,8 +41,8 @@ from . import plotting
 from .build import build_diagram
 from .experiments import EXPERIMENTS, QUICK_RUNS, reproduce
 from .montecarlo import (
+    CHUNK_SIZE,
     INTERVAL_METHODS,
-    MAX_CHUNK,
     PATHS,
     CampaignInterrupted,
     SuccessCriterion,
@@ -185,7 +185,7 @@ def _add_montecarlo(subparsers):
         type=int,
         default=None,
         metavar="N",
-        help=f"runs per vectorized chunk (default: at most {MAX_CHUNK}, a multiple of the workers)",
+        help=f"runs per vectorized block (default {CHUNK_SIZE}; the records depend on it)",
     )
     p.set_defaults(func=_montecarlo_command)
 

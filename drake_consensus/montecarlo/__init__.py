@@ -21,8 +21,8 @@ Guarantees:
   finished run and raises :class:`CampaignInterrupted` carrying the partial summary.
 
 - **One class per run, whichever path.** By default a campaign whose scenario allows it
-  (kinematic level, continuous measurement, a fixed graph per run) integrates chunks of up to
-  :data:`MAX_CHUNK` runs as ONE vectorized Drake system (:func:`simulate_ensemble`, the
+  (kinematic level, continuous measurement, a fixed graph per run) integrates blocks of
+  :data:`CHUNK_SIZE` consecutive runs as ONE vectorized Drake system (:func:`simulate_ensemble`, the
   *ensemble* path); every accepted integrator step meets every run's own error test, so each
   run is integrated at least as accurately as alone, and the ensemble gives every run of the
   paper's four campaigns the class the single path gives it (docs/early_stop.md). Runs of law
@@ -60,7 +60,7 @@ from ._criteria import (
     trace_from_result,
 )
 from ._ensemble import (
-    MAX_CHUNK,
+    CHUNK_SIZE,
     PATHS,
     EnsembleRun,
     ensemble_supported,
@@ -78,9 +78,9 @@ from ._statistics import (
 from ._store import STORE_FORMAT, load_campaign
 
 __all__ = [
+    "CHUNK_SIZE",
     "FAILURE_CLASSES",
     "INTERVAL_METHODS",
-    "MAX_CHUNK",
     "PATHS",
     "STORE_FORMAT",
     "CampaignInterrupted",

@@ -1,9 +1,11 @@
 """Campaign chunks on a running Dask cluster (the ``distributed`` package).
 
 :func:`dispatch_dask` connects to a scheduler (``tcp://HOST:PORT``, or takes a
-``distributed.Client``), splits the pending runs into chunks for the cluster's worker threads
-(``_ensemble.plan_chunks``), submits one task per chunk and hands the records of every finished
-chunk to ``finish`` in this process, which appends them to the store. Guarantees:
+``distributed.Client``), splits the pending runs into the same blocks as the local runner
+(``_ensemble.plan_chunks``; on the single path groups of :data:`SINGLE_PATH_CHUNK` runs), so
+the records are those of a local campaign, submits one task per chunk and hands the records of
+every finished chunk to ``finish`` in this process, which appends them to the store.
+Guarantees:
 
 - a worker that dies mid-chunk loses no run: the scheduler reschedules its task on another
   worker (Dask's ``distributed.scheduler.allowed-failures``, default 3 deaths per task);
@@ -60,7 +62,7 @@ def dispatch_dask(
     pending: Sequence[int],
     scheduler,
     finish: Callable,
-    chunk_size: int | None,
+    chunk_size: int,
     run_chunk: Callable,
 ) -> None:
     """Run the runs ``pending`` as chunks on the cluster of ``scheduler``; ``finish`` each record.
@@ -73,11 +75,10 @@ def dispatch_dask(
         return
     client, owned = _connect(scheduler)
     try:
-        slots = max(1, sum(client.nthreads().values()))
         if context.path == "ensemble":
-            chunks = plan_chunks(pending, slots, chunk_size)
+            chunks = plan_chunks(pending, chunk_size)
         else:
-            chunks = plan_chunks(pending, slots, chunk_size or SINGLE_PATH_CHUNK)
+            chunks = plan_chunks(pending, SINGLE_PATH_CHUNK)
         # The context is sent once and shared by the tasks.
         shared = client.scatter(context, broadcast=True)
         futures = [client.submit(run_chunk, shared, chunk, pure=False) for chunk in chunks]

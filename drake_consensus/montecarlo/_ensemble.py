@@ -204,9 +204,13 @@ def simulate_ensemble(
 PATHS = ("auto", "ensemble", "single")
 """How a campaign integrates its runs: ``"auto"`` (the ensemble when supported), or forced."""
 
-MAX_CHUNK = 200
-"""Largest number of runs per ensemble chunk: the cost per run is flat from ~50 to ~250 runs
-and grows beyond (the step size follows the hardest run of a chunk; benchmarks/README.md)."""
+CHUNK_SIZE = 50
+"""Runs per ensemble block. Block ``b`` is always the run indices ``[b S, (b + 1) S)`` with
+``S = chunk_size``, integrated together whatever the number of workers, the order of the work
+or what a store already holds (runs the campaign does not need are integrated and dropped), so
+run ``k``'s record depends only on the scenario, the campaign seed and ``S``. The cost per run
+is flat from ~50 to ~250 runs per block and grows beyond (the step size follows the hardest run
+of a block; benchmarks/README.md)."""
 
 
 def choose_path(scenario, run_function, path: str, default_run_function) -> tuple[str, str]:
@@ -231,18 +235,16 @@ def choose_path(scenario, run_function, path: str, default_run_function) -> tupl
     return ("ensemble", "") if ok else ("single", why)
 
 
-def plan_chunks(pending: Sequence[int], slots: int, chunk_size: int | None = None) -> list:
-    """Split the run indices ``pending`` into chunks for ``slots`` parallel workers.
+def plan_chunks(pending: Sequence[int], chunk_size: int) -> list[tuple[list[int], list[int]]]:
+    """The ensemble blocks that hold the run indices ``pending``: ``[(block, wanted), ...]``.
 
-    With ``chunk_size`` None: the fewest chunks of at most :data:`MAX_CHUNK` runs whose number
-    is a multiple of ``slots`` (every worker gets the same share), as equal as possible.
+    ``block`` is ``range(b S, (b + 1) S)`` (:data:`CHUNK_SIZE`), ``wanted`` the sorted indices
+    of ``pending`` in it; blocks in increasing order.
     """
-    pending = list(pending)
-    if not pending:
-        return []
-    if chunk_size is None:
-        rounds = -(-len(pending) // (slots * MAX_CHUNK))
-        count = min(len(pending), slots * rounds)
-    else:
-        count = -(-len(pending) // chunk_size)
-    return [[int(k) for k in chunk] for chunk in np.array_split(pending, count) if len(chunk)]
+    blocks: dict[int, list[int]] = {}
+    for k in sorted(int(k) for k in pending):
+        blocks.setdefault(k // chunk_size, []).append(k)
+    return [
+        (list(range(b * chunk_size, (b + 1) * chunk_size)), wanted)
+        for b, wanted in sorted(blocks.items())
+    ]

@@ -31,7 +31,14 @@ from .._checks import check_choice, check_count
 from ..provenance import versions
 from ._criteria import DisagreementTrace, RunRecord, SuccessCriterion, trace_from_result
 from ._dask import dispatch_dask, is_client
-from ._ensemble import PATHS, choose_path, plan_chunks, simulate_ensemble, stop_rule_for
+from ._ensemble import (
+    CHUNK_SIZE,
+    PATHS,
+    choose_path,
+    plan_chunks,
+    simulate_ensemble,
+    stop_rule_for,
+)
 from ._seeds import (
     check_campaign_seed,
     default_run_function,
@@ -104,15 +111,20 @@ def _execute(context: _RunContext, run_index: int) -> RunRecord:
     )
 
 
-def _execute_chunk(context: _RunContext, run_indices: Sequence[int]) -> list[RunRecord]:
-    """The records of ``run_indices`` on the context's path (one ensemble, or one by one).
+def _execute_chunk(context: _RunContext, chunk) -> list[RunRecord]:
+    """The records of the runs ``wanted`` of a chunk ``(block, wanted)`` on the context's path.
 
-    An ensemble that raises is, with ``on_error="record"``, re-run on the single path, where
-    each run records its own error; with ``"raise"`` the error propagates.
+    On the ensemble path the whole ``block`` is integrated as one ensemble (see
+    ``_ensemble.CHUNK_SIZE``) and the records of ``wanted`` are returned; on the single path
+    each run of ``wanted`` is simulated alone. An ensemble that raises is, with
+    ``on_error="record"``, re-run on the single path, where each run records its own error;
+    with ``"raise"`` the error propagates.
     """
-    run_indices = [int(k) for k in run_indices]
+    block, wanted = chunk
+    run_indices = [int(k) for k in block]
+    wanted = {int(k) for k in wanted}
     if context.path != "ensemble":
-        return [_execute(context, k) for k in run_indices]
+        return [_execute(context, k) for k in sorted(wanted)]
     seeds = [derive_seed(context.campaign_seed, k) for k in run_indices]
     scenarios = [dataclasses.replace(context.scenario, seed=seed) for seed in seeds]
     stop_rule = stop_rule_for(context.scenario, context.criterion) if context.early_stop else None
@@ -127,11 +139,13 @@ def _execute_chunk(context: _RunContext, run_indices: Sequence[int]) -> list[Run
                 "finished runs are kept in the store; pass path='single' to run them one by one"
             )
             raise
-        return [_execute(context, k) for k in run_indices]
+        return [_execute(context, k) for k in sorted(wanted)]
     wall_time = (time.perf_counter() - start) / len(run_indices)  # the chunk's share per run
     record_trace = getattr(context.run_function, "record_trace", None)
     records = []
     for k, seed, scenario, run in zip(run_indices, seeds, scenarios, runs, strict=True):
+        if k not in wanted:
+            continue
         trace = DisagreementTrace(run.times, run.rotation, run.translation)
         if record_trace is not None:
             record_trace(scenario, trace)
@@ -152,14 +166,15 @@ def _init_worker(context: _RunContext) -> None:
     _WORKER_CONTEXT = context
 
 
-def _worker_chunk(run_indices: Sequence[int]) -> list[RunRecord]:
+def _worker_chunk(chunk) -> list[RunRecord]:
     assert _WORKER_CONTEXT is not None
-    return _execute_chunk(_WORKER_CONTEXT, run_indices)
+    return _execute_chunk(_WORKER_CONTEXT, chunk)
 
 
-def run_chunk(context: _RunContext, run_indices: Sequence[int]) -> list[RunRecord]:
-    """A Dask task: the records of one chunk (module-level, so workers can unpickle it)."""
-    return _execute_chunk(context, run_indices)
+def run_chunk(context: _RunContext, chunk) -> list[RunRecord]:
+    """A Dask task: the records of one chunk ``(block, wanted)`` (module-level, so workers
+    can unpickle it by reference)."""
+    return _execute_chunk(context, chunk)
 
 
 class CampaignInterrupted(KeyboardInterrupt):
@@ -259,7 +274,9 @@ def run_campaign(
             ``"auto"`` (default: True unless the run function records traces, which are meant
             to cover the whole horizon). The class of every run is the same either way; the
             record of a stopped run ends at its decision time (``final_time``).
-        chunk_size: runs per ensemble chunk (default: see ``_ensemble.plan_chunks``).
+        chunk_size: runs per ensemble block (default :data:`CHUNK_SIZE`): run ``k`` is
+            integrated with the runs ``[b S, (b + 1) S)`` of its block ``b = k // S``, always,
+            so its record does not depend on the workers, the scheduler or a resume.
         scheduler: None (local processes), or the address of a running Dask scheduler
             (``"tcp://HOST:PORT"``) or a ``distributed.Client``: chunks then run on the
             cluster's workers (``workers`` is ignored) and stream into the same store.
@@ -273,8 +290,7 @@ def run_campaign(
     """
     runs = check_count(runs, "runs")
     workers = check_count(workers, "workers")
-    if chunk_size is not None:
-        chunk_size = check_count(chunk_size, "chunk_size")
+    chunk_size = CHUNK_SIZE if chunk_size is None else check_count(chunk_size, "chunk_size")
     if early_stop not in (True, False, "auto"):
         raise ValueError(f"early_stop must be True, False or 'auto', got {early_stop!r}")
     check_choice(path, PATHS, "path")
@@ -390,9 +406,9 @@ def _dispatch(context, pending: Sequence[int], workers, mp_context, finish, chun
     if not pending:
         return
     if context.path == "ensemble":
-        chunks = plan_chunks(pending, workers, chunk_size)
+        chunks = plan_chunks(pending, chunk_size)
     else:
-        chunks = [[k] for k in pending]
+        chunks = [([k], [k]) for k in pending]
     workers = min(workers, len(chunks))
     if workers == 1:
         for chunk in chunks:
