@@ -15,6 +15,7 @@ from scipy.spatial.transform import Rotation
 from drake_consensus import laws, lie
 from drake_consensus.edges import EdgeList
 from drake_consensus.laws import LawSpec, evaluate_law
+from drake_consensus.layout import pack_poses
 from drake_consensus.representations import REPRESENTATIONS, get_representation
 
 REP_NAMES = sorted(REPRESENTATIONS)
@@ -686,8 +687,6 @@ def test_formation_maps_reject_bad_input():
 @pytest.mark.parametrize("spec", SPECS, ids=[s.describe() for s in SPECS])
 def test_evaluate_law_packed_is_evaluate_law_on_the_pose_bus(spec):
     """The leaf systems' fast path reads the packed bus in place: the same twists."""
-    from drake_consensus.layout import pack_poses
-
     rng = np.random.default_rng(7)
     n = 6
     spec = _with_gains(spec)

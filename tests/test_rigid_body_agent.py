@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialForce, SpatialVelocity
@@ -18,7 +19,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
-from drake_consensus.lie import make_pose, so3_angle, so3_exp
+from drake_consensus.lie import hat, make_pose, quaternion_to_rotation, so3_angle, so3_exp
 from drake_consensus.systems.rigid_body_agent import RigidBodyAgent
 
 J_TEST = np.array([[2.0, 0.1, -0.2], [0.1, 3.0, 0.3], [-0.2, 0.3, 4.0]])
@@ -139,8 +140,6 @@ def _simulate_plant(T_final, G0, xi0, period=0.5, accuracy=1e-12):
 
 
 def _quat(q):
-    from pydrake.common.eigen_geometry import Quaternion
-
     return Quaternion(q)
 
 
@@ -238,8 +237,6 @@ def test_ports_feedthrough_and_derivatives():
     # dR/dt = R omega^ through the quaternion: compare with a finite step of the quaternion
     h = 1e-7
     q = context.get_continuous_state_vector().CopyToVector()[:4]
-    from drake_consensus.lie import hat, quaternion_to_rotation
-
     R_dot = (
         quaternion_to_rotation(q + h * xdot[:4]) - quaternion_to_rotation(q - h * xdot[:4])
     ) / (2 * h)
