@@ -8,6 +8,7 @@ import dataclasses
 import fcntl
 import json
 import math
+import re
 import signal
 import subprocess
 import sys
@@ -560,21 +561,17 @@ def test_summary_table_dict_plot_and_load(tmp_path):
     assert loaded.header["versions"]["numpy"] == np.__version__
 
 
-def test_progress_falls_back_to_stderr_without_tqdm():
-    script = textwrap.dedent(f"""
-        import sys
-        sys.modules["tqdm"] = None  # import tqdm raises ImportError, whether installed or not
-        sys.path.insert(0, {str(Path(__file__).parent)!r})
-        from drake_consensus.montecarlo import run_campaign
-        from test_montecarlo import ToyScenario, synthetic_run
-        run_campaign(ToyScenario(), runs=3, run_function=synthetic_run, progress=True)
-    """)
-    completed = subprocess.run(
-        [sys.executable, "-c", script], capture_output=True, text=True, check=False, timeout=120
+def test_progress_bar_shows_runs_successes_and_time_left(capsys):
+    summary = run_campaign(
+        ToyScenario(), runs=6, run_function=synthetic_run, progress=True, progress_label="toy"
     )
-    assert completed.returncode == 0, completed.stderr
-    assert "montecarlo: 0/3 runs done, running the rest" in completed.stderr
-    assert "montecarlo: 3/3 runs done" in completed.stderr
+    err = capsys.readouterr().err
+    assert "toy" in err and "6/6" in err  # tqdm: label, runs done of the total
+    successes = [int(x) for x in re.findall(r"successes=(\d+)", err)]
+    assert successes and successes[-1] == summary.num_successes < 6
+    assert "<00:00" in err  # the estimate of the time left
+    run_campaign(ToyScenario(), runs=3, run_function=synthetic_run, progress=False)
+    assert capsys.readouterr().err == ""
 
 
 def test_cli_runs_and_writes_outputs(tmp_path, monkeypatch, capsys):
