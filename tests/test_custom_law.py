@@ -8,6 +8,9 @@ per-agent and swarm forms must agree bit for bit because the law is a sum over t
 
 from __future__ import annotations
 
+import inspect
+
+import custom_laws_for_tests
 import numpy as np
 import pytest
 from pydrake.common.yaml import yaml_load_typed
@@ -27,21 +30,10 @@ GEODESIC = "custom_laws_for_tests:geodesic_law"
 SATURATED = "custom_laws_for_tests:saturated_law"
 N = 6
 
-FILE_LAW = """
-import numpy as np
-
-from drake_consensus import lie
-
-
-def law(G, edges):
-    R, T = G[:, :3, :3], G[:, :3, 3]
-    r, s = edges.receivers, edges.senders
-    Rt_i = np.swapaxes(R[r], -1, -2)
-    values = np.empty((edges.num_edges, 6))
-    values[:, :3] = lie.so3_log(Rt_i @ R[s], check=False)
-    values[:, 3:] = lie.matvec(Rt_i, T[s] - T[r])
-    return edges.weighted_sum(values)
-"""
+FILE_LAW = "import numpy as np\n\nfrom drake_consensus import lie\n\n\n" + inspect.getsource(
+    custom_laws_for_tests.geodesic_law
+).replace("def geodesic_law", "def law")
+"""A file that defines the geodesic law as ``law`` (for the file references)."""
 
 
 def custom(function, **gains):

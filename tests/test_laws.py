@@ -166,24 +166,20 @@ def test_first_law_relative_matches_matrix_formula(case):
     np.testing.assert_allclose(laws.first_law_relative(G, A), ref_first_relative(G, A), atol=1e-11)
 
 
+@pytest.mark.parametrize(
+    ("law", "reference"),
+    [
+        (laws.rotation_law_absolute, ref_rotation_absolute),
+        (laws.rotation_law_relative, ref_rotation_relative),
+    ],
+    ids=["(11)", "(12)"],
+)
 @pytest.mark.parametrize("name", REP_NAMES)
 @pytest.mark.parametrize("case", CASES, ids=CASE_IDS)
-def test_rotation_law_absolute_matches_loop(case, name):
+def test_rotation_laws_match_loop(case, name, law, reference):
     G, A, _ = make_case(case)
     R = G[:, :3, :3]
-    np.testing.assert_allclose(
-        laws.rotation_law_absolute(R, A, name), ref_rotation_absolute(R, A, name), atol=1e-11
-    )
-
-
-@pytest.mark.parametrize("name", REP_NAMES)
-@pytest.mark.parametrize("case", CASES, ids=CASE_IDS)
-def test_rotation_law_relative_matches_loop(case, name):
-    G, A, _ = make_case(case)
-    R = G[:, :3, :3]
-    np.testing.assert_allclose(
-        laws.rotation_law_relative(R, A, name), ref_rotation_relative(R, A, name), atol=1e-11
-    )
+    np.testing.assert_allclose(law(R, A, name), reference(R, A, name), atol=1e-11)
 
 
 @pytest.mark.parametrize("case", CASES, ids=CASE_IDS)
