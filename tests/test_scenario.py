@@ -656,3 +656,63 @@ def test_region_warnings_cite_the_propositions_by_number(law, expected):
     (message,) = _warnings_of("num_agents: 30\nseed: 3\ninitial: {rotations: haar}", law)
     assert re.search(r"^initial rotations \(of G~ = G G\*\^-1\) reach [0-9.]+ rad", message)
     assert re.search(expected, message), message
+
+
+_CUSTOM_LAW = '''
+from drake_consensus.laws import LawSpec, evaluate_law
+
+
+def relative_first_law(G, edges):
+    """Law (10), as a researcher would call it from their own file."""
+    return evaluate_law(LawSpec(kind="first_relative"), G, edges)
+'''
+
+
+@pytest.fixture
+def custom_law_file(tmp_path):
+    path = tmp_path / "my_law.py"
+    path.write_text(_CUSTOM_LAW)
+    return f"{path}:relative_first_law"
+
+
+def test_custom_law_round_trips_and_runs(custom_law_file):
+    text = f"num_agents: 3\nhorizon: 0.2\nlaw: {{kind: custom, function: '{custom_law_file}'}}"
+    s = load_scenario(text)
+    assert (s.law.kind, s.law.function) == ("custom", custom_law_file)
+    back = load_scenario(dump_scenario(s))
+    assert back.law == s.law and dump_scenario(back) == dump_scenario(s)
+    builtin = load_scenario(text, {"law.kind": "first_relative", "law.function": ""})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ScenarioWarning)  # no proposition for a custom law
+        custom = simulate(s)
+    with pytest.warns(ScenarioWarning, match=r"Proposition 9 \(law \(10\)\) needs q < pi/4"):
+        paper = simulate(builtin)
+    np.testing.assert_array_equal(custom.poses, paper.poses)
+
+
+@pytest.mark.parametrize(
+    "function, match",
+    [
+        ("", r"^law.function must name the custom law"),
+        ("no_such_module_xyz:f", r"^law.function: cannot import the module 'no_such_module_xyz'"),
+        ("/no/such/file.py:f", r"^law.function: cannot load the file '/no/such/file.py'"),
+        ("math:no_such_law", r"^law.function: 'math' has no attribute 'no_such_law'"),
+    ],
+)
+def test_custom_law_errors_are_at_law_function(function, match):
+    with pytest.raises(ValueError, match=match):
+        load_scenario("law: {kind: custom}", {"law.function": function})
+
+
+def test_a_function_without_kind_custom_is_an_error_at_law_function():
+    with pytest.raises(ValueError, match=r"^law.function is 'a:b', but law.kind is 'second'"):
+        load_scenario("law: {kind: second, function: 'a:b'}")
+
+
+def test_custom_laws_get_no_paper_warning(custom_law_file):
+    """No proposition covers a researcher's own law: neither the region nor the graph warns."""
+    text = "num_agents: 3\ninitial: {rotations: haar}\ngraph: {kind: fixed}"
+    outside = {"graph.adjacency": np.eye(3), "law.kind": "custom", "law.function": custom_law_file}
+    assert _warnings_of(text, outside) == []
+    paper = _warnings_of(text, {**outside, "law.kind": "first_absolute", "law.function": ""})
+    assert any("Proposition 8" in m for m in paper)
