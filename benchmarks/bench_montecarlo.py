@@ -1,23 +1,30 @@
-"""Benchmark 3: the paper's Monte Carlo (Haar initial rotations, laws (9) and (10)), 1 vs 2 workers.
+"""Benchmark 3: the paper's Monte Carlo campaigns, each path as a ratio to a plain numpy loop.
 
-The paper's Section 5.1 campaign: 5 agents, random quasi-strongly connected graphs, initial
-rotations Haar-uniform on SO(3), translations uniform on the unit cube; 1000 runs per law
-(``--runs``). Each campaign runs through ``drake_consensus.montecarlo.run_campaign`` (spawned
-worker processes, no store) with 1 and with 2 workers; reported are runs per second, the
-speed-up of 2 workers over 1 and the success counts (which must not depend on the number of
-workers).
+The campaigns of ``diagrams/montecarlo_haar_first_absolute.yaml`` (law (9)) and
+``..._first_relative.yaml`` (law (10)): 5 agents, random quasi-strongly connected graphs, Haar
+initial rotations, unit-cube translations, horizon 100 s, ``runge_kutta3`` at accuracy 1e-6,
+``max_step`` 0.5 s, log every 0.5 s. Timed in one run, on the same runs (run ``k`` has seed
+``derive_seed(0, k)``), as a **cost per run relative to the plain loop**:
 
-Also reported: the mean wall time of a run *inside* its worker (``RunRecord.wall_time``: build,
-simulate, judge) against the campaign's wall time per run, i.e. how much of the campaign is
-simulation and how much is process start-up, pickling and dispatch; and the time to start a
-fresh interpreter and import the package and pydrake (what each spawned worker pays once).
+- ``plain numpy + scipy``: one ``scipy.integrate.solve_ivp(RK45, rtol = atol = 1e-6,
+  max_step = 0.5)`` per run of the same ODE (quaternion state with the norm-stabilisation
+  term, the law over a dense adjacency, written below), sampled on the log grid and judged with
+  the same criterion; one process (the issue's reference "script of the same equations");
+- ``single path``: ``run_campaign(path="single")``, one Drake ``Simulator`` per run, 1 worker;
+- ``ensemble``: ``run_campaign`` (the default path, blocks of 50 runs in one ``Simulator``)
+  without and with the early stop (law (10) only has a stop rule), 1 and 2 local worker
+  processes (``spawn``: the 2-worker time includes starting them);
+- ``Dask``: a ``distributed.LocalCluster`` of 1 and of 2 worker processes (1 thread each,
+  started before the clock), the same campaign through ``run_campaign(scheduler=client)``;
+- ``CLI``: ``drake-consensus montecarlo SCENARIO --runs N --workers 2`` as a subprocess
+  (interpreter start-up, imports, the store, the table and the histogram figure included).
 
-BLAS threads: the script sets ``OMP_NUM_THREADS = OPENBLAS_NUM_THREADS = MKL_NUM_THREADS = 1``
-(unless already set) before numpy is imported; the spawned workers inherit the environment,
-so two workers on two cores do not also compete with BLAS thread pools (``--blas-threads``
-changes it).
+The machine has 2 cores; runs of other users at the same time slow every row, so only ratios
+measured in one run mean something. BLAS threads are set to 1 per process (before numpy loads,
+inherited by spawned workers).
 
-Usage: ``python benchmarks/bench_montecarlo.py [--runs 1000] [--horizon 20] [--form swarm]``
+Usage: ``python benchmarks/bench_montecarlo.py [--runs 1000] [--plain-runs 200]
+[--single-runs 100] [--dask-runs 400] [--laws 9 10]``
 """
 
 from __future__ import annotations
@@ -26,109 +33,237 @@ import os
 import sys
 
 _BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-if "--blas-threads" in sys.argv:  # before numpy is imported (here and in spawned workers)
-    _threads = sys.argv[sys.argv.index("--blas-threads") + 1]
-    for _name in _BLAS_THREAD_VARIABLES:
-        os.environ[_name] = _threads
-else:
-    for _name in _BLAS_THREAD_VARIABLES:
-        os.environ.setdefault(_name, "1")
+for _name in _BLAS_THREAD_VARIABLES:  # before numpy is imported (here and in spawned workers)
+    os.environ.setdefault(_name, "1")
 
 import argparse  # noqa: E402
+import dataclasses  # noqa: E402
 import subprocess  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
-from _common import machine_info, run_built, table  # noqa: E402
+import numpy as np  # noqa: E402
+from _common import machine_info, table  # noqa: E402
+from distributed import Client, LocalCluster  # noqa: E402
+from scipy.integrate import solve_ivp  # noqa: E402
 
-from drake_consensus.montecarlo import run_campaign  # noqa: E402
-from drake_consensus.scenario import Scenario  # noqa: E402
+from drake_consensus.lie import rotation_to_quaternion  # noqa: E402
+from drake_consensus.montecarlo import (  # noqa: E402
+    DisagreementTrace,
+    SuccessCriterion,
+    classify_run,
+    derive_seed,
+    run_campaign,
+)
+from drake_consensus.scenario import load_scenario, realize  # noqa: E402
+from drake_consensus.stopping import ensemble_disagreements  # noqa: E402
+
+DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
+SCENARIOS = {
+    "9": DIAGRAMS / "montecarlo_haar_first_absolute.yaml",
+    "10": DIAGRAMS / "montecarlo_haar_first_relative.yaml",
+}
 
 
-def import_time() -> float:
-    """Wall seconds for a fresh interpreter to import what a worker imports (min of 3)."""
-    code = (
-        "import drake_consensus.montecarlo, drake_consensus.builders, "
-        "drake_consensus.simulation, pydrake.systems.analysis"
+# -- the plain numpy + scipy reference ---------------------------------------------------------
+
+
+def _rotations(q):
+    """``R(q / |q|)`` of quaternions ``q (n, 4)`` (wxyz) and ``|q|^2``."""
+    norm2 = np.einsum("ij,ij->i", q, q)
+    w, a, b, c = (q / np.sqrt(norm2)[:, None]).T
+    R = np.empty((q.shape[0], 3, 3))
+    R[:, 0, 0] = 1 - 2 * (b * b + c * c)
+    R[:, 0, 1] = 2 * (a * b - w * c)
+    R[:, 0, 2] = 2 * (a * c + w * b)
+    R[:, 1, 0] = 2 * (a * b + w * c)
+    R[:, 1, 1] = 1 - 2 * (a * a + c * c)
+    R[:, 1, 2] = 2 * (b * c - w * a)
+    R[:, 2, 0] = 2 * (a * c - w * b)
+    R[:, 2, 1] = 2 * (b * c + w * a)
+    R[:, 2, 2] = 1 - 2 * (a * a + b * b)
+    return R, norm2
+
+
+def _vee_skew(M):
+    """``(M - M^T)^vee`` of ``M (..., 3, 3)``."""
+    return np.stack(
+        [M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]],
+        axis=-1,
     )
-    times = []
-    for _ in range(3):
+
+
+def plain_rhs(t, y, A, degrees, relative, edges, lam=1.0):
+    """Law (9) or (10) in closed loop with the quaternion kinematics, numpy only.
+
+    ``edges = (i, j, a)``: the receivers, senders and weights of ``A``'s off-diagonal entries
+    (law (10) is summed over them; law (9) uses ``A`` and its row sums ``degrees``).
+    """
+    n = A.shape[0]
+    x = y.reshape(n, 7)
+    q, T = x[:, :4], x[:, 4:]
+    R, norm2 = _rotations(q)
+    if relative:  # (10): xi_i = sum_j a_ij (G_ij - G_ij^-1), G_ij = G_i^-1 G_j
+        i, j, a = edges
+        Rt = np.swapaxes(R, 1, 2)
+        R_ij = Rt[i] @ R[j]
+        dT = (T[j] - T[i])[:, :, None]
+        per_edge = np.empty((i.size, 6))
+        per_edge[:, :3] = _vee_skew(R_ij)
+        per_edge[:, 3:] = (Rt[i] @ dT + Rt[j] @ dT)[:, :, 0]
+        xi = np.zeros((n, 6))
+        np.add.at(xi, i, a[:, None] * per_edge)
+    else:  # (9): xi_i = sum_j a_ij (phi_j - phi_i), phi = [(R - R^T)^vee, T + R^T T]
+        phi = np.empty((n, 6))
+        phi[:, :3] = _vee_skew(R)
+        phi[:, 3:] = T + np.einsum("nji,nj->ni", R, T)
+        xi = A @ phi - degrees[:, None] * phi
+    ox, oy, oz = xi[:, 0], xi[:, 1], xi[:, 2]
+    w, a, b, c = q.T
+    s = lam * (1.0 - norm2)
+    dx = np.empty((n, 7))
+    dx[:, 0] = 0.5 * (-a * ox - b * oy - c * oz) + s * w
+    dx[:, 1] = 0.5 * (w * ox + b * oz - c * oy) + s * a
+    dx[:, 2] = 0.5 * (w * oy - a * oz + c * ox) + s * b
+    dx[:, 3] = 0.5 * (w * oz + a * oy - b * ox) + s * c
+    dx[:, 4:] = (R @ xi[:, 3:, None])[:, :, 0]
+    return dx.ravel()
+
+
+def plain_campaign(scenario, runs: int, criterion) -> tuple[float, int]:
+    """Wall seconds and successes of ``runs`` runs with ``solve_ivp`` (one process)."""
+    relative = scenario.law.kind == "first_relative"
+    t_eval = np.arange(0.0, scenario.horizon + 1e-9, scenario.log_period)
+    acc = scenario.integrator.accuracy
+    successes = 0
+    start = time.perf_counter()
+    for k in range(runs):
+        r = realize(dataclasses.replace(scenario, seed=derive_seed(0, k)), warn=False)
+        A = r.initial_adjacency
+        i, j = np.nonzero(A * (1.0 - np.eye(A.shape[0])))
+        edges = (i, j, A[i, j])
+        G0 = r.initial_poses
+        y0 = np.concatenate([rotation_to_quaternion(G0[:, :3, :3]), G0[:, :3, 3]], 1).ravel()
+        sol = solve_ivp(
+            plain_rhs,
+            (0.0, scenario.horizon),
+            y0,
+            method="RK45",
+            t_eval=t_eval,
+            rtol=acc,
+            atol=acc,
+            max_step=scenario.integrator.max_step,
+            args=(A, A.sum(axis=1), relative, edges),
+        )
+        x = sol.y.T.reshape(t_eval.size, -1, 7)
+        rows = np.empty((t_eval.size * x.shape[1], 12))
+        for m in range(t_eval.size):
+            R, _ = _rotations(x[m, :, :4])
+            sl = slice(m * x.shape[1], (m + 1) * x.shape[1])
+            rows[sl, :9] = R.reshape(-1, 9)
+            rows[sl, 9:] = x[m, :, 4:]
+        rotation, translation = ensemble_disagreements(rows, t_eval.size)
+        trace = DisagreementTrace(t_eval, rotation, translation)
+        successes += classify_run(trace, criterion)[0]
+    return time.perf_counter() - start, successes
+
+
+# -- the rows ----------------------------------------------------------------------------------
+
+
+def _timed_campaign(scenario_path, runs, **kwargs):
+    start = time.perf_counter()
+    summary = run_campaign(str(scenario_path), runs=runs, progress=False, **kwargs)
+    return time.perf_counter() - start, summary.num_successes
+
+
+def _cli(scenario_path, runs, workers) -> float:
+    exe = Path(sys.executable).parent / "drake-consensus"
+    with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
-        subprocess.run([sys.executable, "-c", code], check=True)
-        times.append(time.perf_counter() - start)
-    return min(times)
-
-
-def scenario_montecarlo(kind: str, horizon: float, form: str) -> Scenario:
-    s = Scenario(name=f"bench_mc_{kind}", num_agents=5, seed=2024, horizon=horizon, form=form)
-    s.law.kind = kind
-    s.graph.kind = "random"
-    s.initial.rotations = "haar"
-    s.initial.translations = "unit_cube"
-    return s.validate()
+        subprocess.run(
+            [
+                str(exe),
+                "montecarlo",
+                str(scenario_path),
+                "--runs",
+                str(runs),
+                "--workers",
+                str(workers),
+                "--no-progress",
+                "--output",
+                folder,
+            ],
+            check=True,
+            stdout=subprocess.DEVNULL,
+        )
+        return time.perf_counter() - start
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=1000)
-    parser.add_argument("--horizon", type=float, default=20.0)
-    parser.add_argument("--form", default="swarm", choices=["swarm", "per_agent"])
-    parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
-    parser.add_argument(
-        "--blas-threads", default=None, help="BLAS/OpenMP threads per process (default 1)"
-    )
+    parser.add_argument("--runs", type=int, default=1000, help="runs of the ensemble rows")
+    parser.add_argument("--plain-runs", type=int, default=200)
+    parser.add_argument("--single-runs", type=int, default=100)
+    parser.add_argument("--dask-runs", type=int, default=400)
+    parser.add_argument("--laws", nargs="+", default=["9", "10"], choices=sorted(SCENARIOS))
+    parser.add_argument("--no-cli", action="store_true")
     args = parser.parse_args(argv)
     print(machine_info())
-    print(
-        "BLAS threads: "
-        + ", ".join(f"{name}={os.environ.get(name)}" for name in _BLAS_THREAD_VARIABLES)
-    )
-    print(f"fresh interpreter + imports (paid once per spawned worker): {import_time():.2f} s")
+    print(", ".join(f"{name}={os.environ.get(name)}" for name in _BLAS_THREAD_VARIABLES))
+    criterion = SuccessCriterion()
     rows = []
-    for kind, label in (("first_absolute", "(9)"), ("first_relative", "(10)")):
-        scenario = scenario_montecarlo(kind, args.horizon, args.form)
-        base = None
-        for workers in args.workers:
-            start = time.perf_counter()
-            summary = run_campaign(
-                scenario,
-                runs=args.runs,
-                workers=workers,
-                store=None,
-                run_function=run_built,
-                progress=False,
-            )
-            wall = time.perf_counter() - start
-            rate = args.runs / wall
-            base = rate if base is None else base
-            in_worker = sum(record.wall_time for record in summary.records) / summary.num_runs
-            rows.append(
-                [
-                    label,
-                    workers,
-                    f"{wall:.1f}",
-                    f"{rate:.2f}",
-                    f"{rate / base:.2f}",
-                    f"{1e3 * in_worker:.0f}",
-                    f"{1e3 * wall * workers / args.runs:.0f}",
-                    f"{summary.num_successes}/{summary.num_runs}",
-                ]
-            )
-    print(
-        f"\nBenchmark 3: paper's Monte Carlo, {args.runs} runs per law, horizon "
-        f"{args.horizon:g} s, form {args.form}, Haar initial rotations\n"
-    )
+
+    def add(law, what, runs, wall, successes, plain_per_run):
+        per_run = wall / runs
+        rows.append(
+            [
+                f"({law})",
+                what,
+                str(runs),
+                f"{wall:.1f}",
+                f"{1e3 * per_run:.1f}",
+                f"{per_run / plain_per_run:.3f}",
+                "-" if successes is None else f"{successes}/{runs}",
+            ]
+        )
+        print(" | ".join(rows[-1]), flush=True)
+
+    for law in args.laws:
+        path = SCENARIOS[law]
+        scenario = load_scenario(path)
+        wall, ok = plain_campaign(scenario, args.plain_runs, criterion)
+        plain = wall / args.plain_runs
+        add(law, "plain numpy + scipy RK45, 1 process", args.plain_runs, wall, ok, plain)
+        wall, ok = _timed_campaign(path, args.single_runs, workers=1, path="single")
+        add(law, "single path, 1 worker", args.single_runs, wall, ok, plain)
+        wall, ok = _timed_campaign(path, args.runs, workers=1, early_stop=False)
+        add(law, "ensemble, 1 worker, no early stop", args.runs, wall, ok, plain)
+        wall, ok = _timed_campaign(path, args.runs, workers=1)
+        add(law, "ensemble + early stop, 1 worker", args.runs, wall, ok, plain)
+        wall, ok = _timed_campaign(path, args.runs, workers=2)
+        add(law, "ensemble + early stop, 2 workers", args.runs, wall, ok, plain)
+        for n_workers in (1, 2):
+            with (
+                LocalCluster(
+                    n_workers=n_workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=":0",
+                ) as cluster,
+                Client(cluster) as client,
+            ):
+                run_campaign(str(path), runs=1, progress=False, scheduler=client)  # warm up
+                wall, ok = _timed_campaign(path, args.dask_runs, scheduler=client)
+            add(law, f"Dask LocalCluster, {n_workers} worker(s)", args.dask_runs, wall, ok, plain)
+        if not args.no_cli:
+            wall = _cli(path, args.runs, 2)
+            add(law, "CLI montecarlo --workers 2 (whole command)", args.runs, wall, None, plain)
+    print()
     print(
         table(
-            [
-                "law",
-                "workers",
-                "wall [s]",
-                "runs/s",
-                "speed-up",
-                "ms per run in worker",
-                "wall x workers / runs [ms]",
-                "successes",
-            ],
+            ["law", "path", "runs", "wall [s]", "ms / run", "/ plain", "successes"],
             rows,
         )
     )
