@@ -76,6 +76,7 @@ from .systems.multibody_agents import (
     check_physical_inertia,
 )
 from .systems.rigid_body_agent import RigidBodyAgent
+from .systems.sparse_topology import SparseSwarmConsensusController, SparseSwitchingTopology
 from .systems.swarm import KinematicSwarm, SampledKinematicSwarm, SwarmConsensusController
 from .systems.switching_topology import SwitchingTopology
 from .systems.torque_force_controller import TorqueForceController
@@ -91,6 +92,8 @@ __all__ = [
     "AddPoseBus",
     "AddRigidBodyAgents",
     "AddSampledKinematicSwarm",
+    "AddSparseSwarmConsensusController",
+    "AddSparseSwitchingTopology",
     "AddSwarmConsensusController",
     "AddSwitchingTopology",
     "AddTorqueForceControllers",
@@ -576,6 +579,54 @@ def AddSwarmConsensusController(
     _connect_to_all(builder, adjacency_port, [controller], "adjacency")
     if plant is not None:
         _connect_pairwise(builder, [controller], "twists", [plant], "twists")
+    return controller
+
+
+def AddSparseSwitchingTopology(*, builder, schedule, name: str = "sparse_topology"):
+    """Add a :class:`SparseSwitchingTopology` of a ``sparse_graphs.SparseSchedule``.
+
+    Returns it (abstract output ``edges``, the current ``EdgeList``): the graph signal of a
+    large swarm in O(|E|) memory, for :func:`AddSparseSwarmConsensusController`.
+    """
+    return _add(builder, SparseSwitchingTopology(schedule=schedule), name)
+
+
+def AddSparseSwarmConsensusController(
+    *,
+    builder,
+    law,
+    num_agents,
+    formation=None,
+    poses_port=None,
+    edges_port=None,
+    plant=None,
+    name: str = "sparse_swarm_controller",
+) -> SparseSwarmConsensusController:
+    """Add a :class:`SparseSwarmConsensusController`: every agent's law over an edge list.
+
+    Args:
+        builder: the ``DiagramBuilder``.
+        law: a ``laws.LawSpec``; num_agents: n; formation: optional ``(n, 4, 4)`` ``G_i*``.
+        poses_port, edges_port: optional output ports (12 n; an abstract ``EdgeList``, e.g.
+            of :func:`AddSparseSwitchingTopology`) to connect to the ``poses`` and ``edges``
+            inputs.
+        plant: optional swarm plant whose ``twists`` input gets the controller's ``twists``.
+        name: the system's name.
+
+    Returns:
+        The controller (inputs ``poses``, ``edges``; output ``twists`` (6 n)).
+    """
+    controller = _add(
+        builder,
+        SparseSwarmConsensusController(num_agents=num_agents, law=law, formation=formation),
+        name,
+    )
+    if poses_port is not None:
+        builder.Connect(poses_port, controller.get_poses_input_port())
+    if edges_port is not None:
+        builder.Connect(edges_port, controller.get_edges_input_port())
+    if plant is not None:
+        builder.Connect(controller.get_twists_output_port(), plant.GetInputPort("twists"))
     return controller
 
 
