@@ -11,7 +11,12 @@ Kinematic level, per-agent form:
 - :class:`NoisyPoseSampler`: ``poses`` (12 n) -> ``measured_poses`` (12 n), sampled and noisy.
 
 Kinematic level, swarm (vectorized) form: :class:`KinematicSwarm`,
-:class:`SampledKinematicSwarm`, :class:`SwarmConsensusController`.
+:class:`SampledKinematicSwarm`, :class:`SwarmConsensusController`; for large swarms the graph as
+an edge list: :class:`SparseSwitchingTopology` (-> ``edges``, an ``EdgeList``) and
+:class:`SparseSwarmConsensusController` (``poses``, ``edges`` -> ``twists``).
+
+Campaigns: :class:`KinematicEnsemble`, R independent closed-loop runs in one system (the
+ensemble path of :mod:`drake_consensus.montecarlo`).
 
 Dynamic level: :class:`RigidBodyAgent` (``wrench`` (6) -> ``pose`` (12), ``velocity`` (6)),
 :class:`TorqueForceController`, and Drake's MultibodyPlant as an alternative plant
@@ -20,6 +25,7 @@ Dynamic level: :class:`RigidBodyAgent` (``wrench`` (6) -> ``pose`` (12), ``veloc
 """
 
 from .consensus_controller import ConsensusController
+from .ensemble import KinematicEnsemble
 from .kinematic_agent import KinematicAgent, SampledKinematicAgent
 from .measurement import NOISE_MODELS, NoisyPoseSampler
 from .multibody_agents import (
@@ -28,6 +34,7 @@ from .multibody_agents import (
     check_physical_inertia,
 )
 from .rigid_body_agent import RigidBodyAgent
+from .sparse_topology import SparseSwarmConsensusController, SparseSwitchingTopology
 from .swarm import KinematicSwarm, SampledKinematicSwarm, SwarmConsensusController
 from .switching_topology import SwitchingTopology
 from .torque_force_controller import TorqueForceController
@@ -37,12 +44,15 @@ __all__ = [
     "BodyWrenchToSpatialForces",
     "ConsensusController",
     "KinematicAgent",
+    "KinematicEnsemble",
     "KinematicSwarm",
     "MultibodyStateToBuses",
     "NoisyPoseSampler",
     "RigidBodyAgent",
     "SampledKinematicAgent",
     "SampledKinematicSwarm",
+    "SparseSwarmConsensusController",
+    "SparseSwitchingTopology",
     "SwarmConsensusController",
     "SwitchingTopology",
     "TorqueForceController",
