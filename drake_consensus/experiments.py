@@ -40,6 +40,12 @@ that start with pairs ~2.6 rad apart and converge slowly (disagreement ~5e-3 at 
 initial distributions. With noisy measurements the disagreement settles at a noise floor
 (about 1.5-2 times the noise magnitude): there the tolerances are
 :data:`NOISY_TOLERANCE_FACTOR` times the noise magnitude.
+
+This module holds the Monte Carlo experiments, :data:`EXPERIMENTS` and :func:`reproduce`; the
+single-simulation experiments live in the private ``_single_experiments`` and the scenario
+files, reports, tables and campaign plumbing in ``_experiment_support`` (both re-exported
+here). Figures come from :mod:`drake_consensus.plotting`; the command line is in
+:mod:`drake_consensus.cli`.
 """
 
 from __future__ import annotations
