@@ -97,6 +97,7 @@ from .laws import (
 )
 from .lie import cross, matvec, so3_log
 from .representations import REPRESENTATIONS, get_representation
+from .scalars import as_scalar_array, is_object_array, solve3, vector_norm, zeros_like_scalars
 
 __all__ = [
     "ROTATION_LAWS",
@@ -323,7 +324,7 @@ def _relative_rotations(R, edges):
 def _absolute_logs(R, edges):
     """``x_i = so3_log(R_i)`` for the agents in the edge list (zeros elsewhere)."""
     idx = edges.agents()
-    x = np.zeros((R.shape[0], 3))
+    x = zeros_like_scalars((R.shape[0], 3), R)
     if idx.size:
         x[idx] = so3_log(R[idx], check=False)
     return x, idx
@@ -429,7 +430,7 @@ def rotation_acceleration_from_relative(
     """
     rep = get_representation(representation)
     x = so3_log(R_rel, check=False)
-    if rep.name == "rodrigues" and np.any(np.linalg.norm(x, axis=-1) >= np.pi - 1e-12):
+    if rep.name == "rodrigues" and np.any(vector_norm(x) >= np.pi - 1e-12):
         rep.from_rotation(R_rel, check=False)  # raises the representation's own error
     y, _ = _jacobian_of_log(rep, x)
     _, L_minus = _jacobian_of_log(rep, -x)  # L_{-y_ij}: f(R_ij^T) = -y_ij
@@ -506,10 +507,13 @@ def forward_dynamics(omega, v, wrench, inertia, mass):
 
     ``J omega_dot = -omega^ J omega + tau``, ``v_dot = f/m - omega^ v``. No validation.
     """
-    wrench = np.asarray(wrench, dtype=float)
+    wrench = as_scalar_array(wrench)
     tau, f = wrench[..., :3], wrench[..., 3:]
     rhs = tau - cross(omega, matvec(inertia, omega))
-    omega_dot = np.linalg.solve(inertia, rhs[..., None])[..., 0]
+    if is_object_array(rhs):  # AutoDiffXd: np.linalg.solve has no object loop
+        omega_dot = solve3(np.broadcast_to(inertia, (*rhs.shape, 3)), rhs)
+    else:
+        omega_dot = np.linalg.solve(inertia, rhs[..., None])[..., 0]
     v_dot = f / np.asarray(mass)[..., None] - cross(omega, v)
     return omega_dot, v_dot
 
@@ -605,7 +609,7 @@ def consensus_accelerations(spec: DynamicLawSpec, G, omega, v, edges: EdgeList) 
     :func:`dynamic_wrench` applies no torque or force for it).
     """
     n = G.shape[0]
-    out = np.zeros((n, 6))
+    out = zeros_like_scalars((n, 6), G, omega, v)
     if spec.rotation == "absolute":
         out[:, :3] = rotation_acceleration_absolute(G[:, :3, :3], omega, edges)
     elif spec.rotation == "relative":
@@ -642,7 +646,9 @@ def dynamic_wrench(
             consensus accelerations are evaluated on the formation coordinates and mapped back
             (module docstring), which is the paper's formation version of (18)-(20).
         check: validate the inputs (set False only for inputs already checked; then ``inertia``
-            must be ``(n, 3, 3)``, ``mass`` ``(n,)`` and ``edges`` an EdgeList).
+            must be ``(n, 3, 3)``, ``mass`` ``(n,)`` and ``edges`` an EdgeList; ``G``, ``omega``
+            and ``v`` may then be object arrays of AutoDiffXd, as the leaf systems' AutoDiffXd
+            instantiations pass them).
 
     Rows of agents that receive no edge are zero. With ``rotation="none"`` the torque is zero;
     in formation mode the force law then uses the torque-free angular acceleration.
@@ -660,15 +666,21 @@ def dynamic_wrench(
         omega_dot, v_dot = acc[:, :3], acc[:, 3:]
     else:
         idx = edges.agents()
-        G_t = np.tile(np.eye(4), (n, 1, 1))
-        omega_t = np.zeros((n, 3))
-        v_t = np.zeros((n, 3))
+        if is_object_array(G) or is_object_array(omega) or is_object_array(v):
+            G_t = zeros_like_scalars((n, 4, 4), G)
+            G_t[:] = np.eye(4)
+            omega_t = zeros_like_scalars((n, 3), G)
+            v_t = zeros_like_scalars((n, 3), G)
+        else:
+            G_t = np.tile(np.eye(4), (n, 1, 1))
+            omega_t = np.zeros((n, 3))
+            v_t = np.zeros((n, 3))
         G_t[idx], omega_t[idx], v_t[idx] = formation_coordinates(
             G[idx], omega[idx], v[idx], G_star[idx]
         )
         acc_t = consensus_accelerations(spec, G_t, omega_t, v_t, edges)
         if spec.rotation == "none":  # the actual (torque-free) angular acceleration
-            free, _ = forward_dynamics(omega, v, np.zeros((n, 6)), inertia, mass)
+            free, _ = forward_dynamics(omega, v, zeros_like_scalars((n, 6), omega), inertia, mass)
             acc_t[:, :3] = matvec(G_star[:, :3, :3], free)
         omega_dot, v_dot = accelerations_from_formation(acc_t[:, :3], acc_t[:, 3:], G_star)
     wrench = inverse_dynamics(omega, v, omega_dot, v_dot, inertia, mass)

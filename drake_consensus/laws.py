@@ -60,6 +60,14 @@ from .graphs import check_adjacency
 from .layout import POSE_SIZE
 from .lie import cross, matvec, project_to_rotation
 from .representations import REPRESENTATIONS, Representation, get_representation
+from .scalars import (
+    as_scalar_array,
+    empty_like_scalars,
+    is_object_array,
+    solve3,
+    value_array,
+    zeros_like_scalars,
+)
 
 __all__ = [
     "LAW_KINDS",
@@ -222,7 +230,7 @@ def _vee_skew2(M):
     Equal to ``2 * lie.vee(M)`` bit for bit (scaling by 0.5 and 2 is exact), without its
     validation and stacking.
     """
-    out = np.empty((M.shape[0], 3))
+    out = empty_like_scalars((M.shape[0], 3), M)
     np.subtract(M[:, 2, 1], M[:, 1, 2], out=out[:, 0])
     np.subtract(M[:, 0, 2], M[:, 2, 0], out=out[:, 1])
     np.subtract(M[:, 1, 0], M[:, 0, 1], out=out[:, 2])
@@ -230,7 +238,21 @@ def _vee_skew2(M):
 
 
 def _nearest_rotations(R):
-    """``R`` itself where ``max |R^T R - I| <= 1e-9``, else its projection to SO(3)."""
+    """``R`` itself where ``max |R^T R - I| <= 1e-9``, else its projection to SO(3).
+
+    An object (AutoDiffXd) ``R`` is checked on its values and must be rotations (the projection
+    is not differentiated).
+    """
+    if is_object_array(R):
+        values = value_array(R)
+        error = np.abs(_transpose(values) @ values - np.eye(3)).max(axis=(-1, -2))
+        if np.any(error > _PROJECTION_TOLERANCE):
+            raise ValueError(
+                f"rotations with |R^T R - I| = {error.max():.3g} > {_PROJECTION_TOLERANCE:g}: "
+                "the second laws project them to SO(3), which is not differentiated; linearize "
+                "at exact rotations"
+            )
+        return R
     error = np.abs(_transpose(R) @ R - np.eye(3)).max(axis=(-1, -2))
     bad = error > _PROJECTION_TOLERANCE
     if np.any(bad):
@@ -316,20 +338,20 @@ def _law_twists(
     y_c = None
     if kind == "first_absolute":
         # G - G^-1 per agent: rotation block R - R^T, translation T + R^T T
-        phi = np.empty((R_c.shape[0], 6))
+        phi = empty_like_scalars((R_c.shape[0], 6), R_c, T_c)
         phi[:, :3] = _vee_skew2(R_c)
         np.add(T_c, _tmatvec(R_c, T_c), out=phi[:, 3:])
         values = phi.take(s, axis=0)
         values -= phi.take(r, axis=0)
     elif kind == "first_relative":
-        values = np.empty((m, 6))
+        values = empty_like_scalars((m, 6), R_c, T_c)
         R_i, R_j = R_c.take(r, axis=0), R_c.take(s, axis=0)
         dT = T_c.take(s, axis=0) - T_c.take(r, axis=0)
         # G_ij - G_ij^-1 with G_ij^-1 := G_j^-1 G_i
         values[:, :3] = _vee_skew2(_transpose(R_i) @ R_j)
         values[:, 3:] = _tmatvec(R_i, dT) + _tmatvec(R_j, dT)
     elif kind == "second":
-        values = np.zeros((m, 6))
+        values = zeros_like_scalars((m, 6), R_c, T_c)
         if rotation != "none" or translation == "relative":
             R_c = _nearest_rotations(R_c)
         if rotation in ("absolute", "feedback_linearized"):
@@ -368,7 +390,10 @@ def _law_twists(
                 f"{radius[k]:.6g}{where}, outside the open image ball of the {rep.name!r} "
                 f"representation, where L_y is not invertible: {error}"
             ) from None
-        xi[receivers, :3] = np.linalg.solve(L, xi[receivers, :3, None])[..., 0]
+        if is_object_array(xi) or is_object_array(L):
+            xi[receivers, :3] = solve3(L, xi[receivers, :3])
+        else:
+            xi[receivers, :3] = np.linalg.solve(L, xi[receivers, :3, None])[..., 0]
     if rotation_gain != 1.0:
         xi[:, :3] *= rotation_gain
     if translation_gain != 1.0:
@@ -397,13 +422,17 @@ def evaluate_law(spec: LawSpec, G, edges: EdgeList, G_star=None) -> np.ndarray:
     they are (with ``G^-1 := [[R^T, -R^T T], [0, 1]]``) and return the skew part of the rotation
     block; the second laws first project rotations that are not rotations to 1e-9.
 
+    ``G`` may also be an object array of AutoDiffXd scalars (the leaf systems' AutoDiffXd
+    instantiations): every law then returns object twists with their derivatives (rotations
+    must be exact there, and a custom law must itself accept object arrays).
+
     With ``G_star (n, 4, 4)`` (the desired poses G_i*), the law is evaluated on the formation
     coordinates ``G~_i = G_i G_i*^-1``, its gains applied to ``xi~`` and the result mapped back
     with ``xi_i = G_i*^-1 xi~_i G_i*``.
     """
     if not isinstance(edges, EdgeList):
         edges = EdgeList.from_adjacency(edges, check=False)
-    G = np.asarray(G, dtype=float)
+    G = as_scalar_array(G)
     return _evaluate(spec, G[:, :3, :3], G[:, :3, 3], edges, G_star)
 
 
@@ -414,7 +443,7 @@ def evaluate_law_packed(spec: LawSpec, poses, edges: EdgeList, G_star=None) -> n
     layout of the pose ports), read in place without unpacking to ``(n, 4, 4)``; the leaf
     systems' fast path. Same semantics and the same unchecked contract as :func:`evaluate_law`.
     """
-    rows = np.asarray(poses, dtype=float).reshape(-1, POSE_SIZE)
+    rows = as_scalar_array(poses).reshape(-1, POSE_SIZE)
     return _evaluate(spec, rows[:, :9].reshape(-1, 3, 3), rows[:, 9:], edges, G_star)
 
 
@@ -457,7 +486,7 @@ def _custom_law_twists(spec: LawSpec, R, T, edges: EdgeList, G_star) -> np.ndarr
         G_star = np.asarray(G_star, dtype=float)
         Rs, Ts = G_star[:, :3, :3], G_star[:, :3, 3]
         R, T = _formation_coordinates(R, T, Rs, Ts)  # G~ = G G*^-1
-    G = np.zeros((n, 4, 4))
+    G = zeros_like_scalars((n, 4, 4), R, T)
     G[:, :3, :3] = R
     G[:, :3, 3] = T
     G[:, 3, 3] = 1.0
@@ -471,7 +500,8 @@ def _custom_law_twists(spec: LawSpec, R, T, edges: EdgeList, G_star) -> np.ndarr
             f"{_agents_text(receivers)}: {error} (expected f(G, edges) -> {expected})"
         ) from error
     try:
-        xi = np.array(out, dtype=float)  # a copy: the rows of non-receivers are zeroed below
+        # a copy: the rows of non-receivers are zeroed below (AutoDiffXd twists stay objects)
+        xi = np.array(out, dtype=object if is_object_array(G) else float)
     except (TypeError, ValueError) as error:
         raise ValueError(
             f"custom law {reference!r} returned {type(out).__name__} for "
@@ -482,7 +512,7 @@ def _custom_law_twists(spec: LawSpec, R, T, edges: EdgeList, G_star) -> np.ndarr
             f"custom law {reference!r} returned shape {xi.shape} for {_agents_text(receivers)}, "
             f"expected {expected}"
         )
-    finite = np.isfinite(xi[receivers]).all(axis=1)
+    finite = np.isfinite(value_array(xi[receivers])).all(axis=1)
     if not finite.all():
         bad = receivers[~finite]
         raise ValueError(
@@ -635,7 +665,7 @@ def _pose_pair(G, G_star, name: str, check: bool):
         G = check_poses(G, name)
         G_star = check_poses(G_star, "G_star")
     else:
-        G, G_star = np.asarray(G, dtype=float), np.asarray(G_star, dtype=float)
+        G, G_star = as_scalar_array(G), as_scalar_array(G_star)
     if G.shape != G_star.shape:
         raise ValueError(
             f"{name} and G_star must have the same shape (one desired pose per agent), got "
@@ -654,7 +684,7 @@ def to_formation_coordinates(G, G_star, *, check: bool = True) -> np.ndarray:
     R_t, T_t = _formation_coordinates(
         G[..., :3, :3], G[..., :3, 3], G_star[..., :3, :3], G_star[..., :3, 3]
     )
-    G_t = np.zeros(G.shape)
+    G_t = zeros_like_scalars(G.shape, G, G_star)
     G_t[..., :3, :3] = R_t
     G_t[..., :3, 3] = T_t
     G_t[..., 3, 3] = 1.0
@@ -678,7 +708,7 @@ def _twist_pair(xi, G_star, name: str, check: bool):
                 "leading (agent) shape"
             )
     else:
-        xi, G_star = np.asarray(xi, dtype=float), np.asarray(G_star, dtype=float)
+        xi, G_star = as_scalar_array(xi), as_scalar_array(G_star)
     return xi, G_star[..., :3, :3], G_star[..., :3, 3]
 
 

@@ -20,6 +20,7 @@ from ._checks import (
     check_rotations,
     check_trailing_shape,
 )
+from .scalars import as_scalar_array, empty_like_scalars, is_object_array, zeros_like_scalars
 
 __all__ = [
     "cross",
@@ -49,11 +50,11 @@ _SMALL = 1e-6  # below this angle the closed forms switch to Taylor series
 def hat(p) -> np.ndarray:
     """The skew-symmetric matrix of the paper's (1): ``hat(p) @ q == cross(p, q)``.
 
-    ``p``: ``(..., 3)``; returns ``(..., 3, 3)``.
+    ``p``: ``(..., 3)``; returns ``(..., 3, 3)``. Object (AutoDiffXd) arrays are kept as such.
     """
-    p = np.asarray(p, dtype=float)
+    p = as_scalar_array(p)
     check_trailing_shape(p, (3,), "p")
-    out = np.zeros((*p.shape, 3))
+    out = zeros_like_scalars((*p.shape, 3), p)
     out[..., 0, 1] = -p[..., 2]
     out[..., 0, 2] = p[..., 1]
     out[..., 1, 0] = p[..., 2]
@@ -136,9 +137,10 @@ def rotation_to_quaternion(R, *, check: bool = True) -> np.ndarray:
     ``4 q_k^2 >= 1`` is ``4 q_k q``, so normalizing it gives ``+-q`` with an absolute error of a
     few ulps at every angle (0, 1e-12, pi - 1e-12, pi). Only that column is computed. With
     ``check=False`` (no validation), a matrix that is not a rotation still gives a unit
-    quaternion, close to that of the nearest rotation when ``R`` is close to SO(3).
+    quaternion, close to that of the nearest rotation when ``R`` is close to SO(3); ``R`` may
+    then be an object (AutoDiffXd) array (the case and the sign are chosen on the values).
     """
-    R = check_rotations(R) if check else np.asarray(R, dtype=float)
+    R = check_rotations(R) if check else as_scalar_array(R)
     r00, r01, r02 = R[..., 0, 0], R[..., 0, 1], R[..., 0, 2]
     r10, r11, r12 = R[..., 1, 0], R[..., 1, 1], R[..., 1, 2]
     r20, r21, r22 = R[..., 2, 0], R[..., 2, 1], R[..., 2, 2]
@@ -149,13 +151,16 @@ def rotation_to_quaternion(R, *, check: bool = True) -> np.ndarray:
     case = np.argmax(np.stack([trace, r00, r11, r22], axis=-1), axis=-1)
     d21, d02, d10 = r21 - r12, r02 - r20, r10 - r01
     s01, s02, s12 = r01 + r10, r02 + r20, r12 + r21
-    q = np.empty((*R.shape[:-2], 4))
+    q = empty_like_scalars((*R.shape[:-2], 4), R)
     c0, c1, c2 = case == 0, case == 1, case == 2  # else case 3
     q[..., 0] = np.where(c0, 1.0 + trace, np.where(c1, d21, np.where(c2, d02, d10)))
     q[..., 1] = np.where(c0, d21, np.where(c1, 1.0 + 2.0 * r00 - trace, np.where(c2, s01, s02)))
     q[..., 2] = np.where(c0, d02, np.where(c1, s01, np.where(c2, 1.0 + 2.0 * r11 - trace, s12)))
     q[..., 3] = np.where(c0, d10, np.where(c1, s02, np.where(c2, s12, 1.0 + 2.0 * r22 - trace)))
     # |column| = 4 |q_k| >= 2 for a rotation; the sign makes w >= 0.
+    if is_object_array(q):  # np.copysign has no object loop; w < 0 only off the case w
+        sign = np.where(q[..., 0] < 0, -1.0, 1.0)
+        return q * (sign / np.sqrt(np.einsum("...i,...i->...", q, q)))[..., None]
     scale = np.copysign(1.0 / np.sqrt(np.einsum("...i,...i->...", q, q)), q[..., 0])
     return q * scale[..., None]
 
@@ -250,13 +255,13 @@ def cross(a, b) -> np.ndarray:
     Batch shapes broadcast. Component ``k`` is ``a_{k+1} b_{k+2} - a_{k+2} b_{k+1}`` (indices
     mod 3), evaluated elementwise, so row ``i`` of a batch does not depend on the other rows, bit
     for bit (and it is faster than ``np.cross`` for small batches). No finiteness check (hot
-    path of the laws and the rigid-body dynamics).
+    path of the laws and the rigid-body dynamics). Object (AutoDiffXd) arrays are kept as such.
     """
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
+    a = as_scalar_array(a)
+    b = as_scalar_array(b)
     check_trailing_shape(a, (3,), "a")
     check_trailing_shape(b, (3,), "b")
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out = empty_like_scalars(np.broadcast_shapes(a.shape, b.shape), a, b)
     out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
     out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
     out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
@@ -269,10 +274,11 @@ def matvec(M, x) -> np.ndarray:
 
     Batch shapes broadcast (one ``(3, 3)`` matrix times ``(n, 3)`` vectors, or ``(n, 3, 3)``
     times ``(3,)``). Computed as numpy's ``matmul`` of ``M`` and ``x`` as a column, whose
-    rounding does not depend on the batch size. No finiteness check (hot path).
+    rounding does not depend on the batch size. No finiteness check (hot path). Object
+    (AutoDiffXd) arrays are kept as such.
     """
-    M = np.asarray(M, dtype=float)
-    x = np.asarray(x, dtype=float)
+    M = as_scalar_array(M)
+    x = as_scalar_array(x)
     if M.ndim < 2 or x.ndim < 1 or M.shape[-1] != x.shape[-1]:
         raise ValueError(
             f"matvec needs M of shape (..., m, k) and x of shape (..., k) with the same k, got "

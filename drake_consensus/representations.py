@@ -29,6 +29,13 @@ import numpy as np
 
 from ._checks import as_float_array, check_rotations, check_trailing_shape
 from .lie import hat, rotation_to_quaternion, so3_angle, so3_exp, so3_log
+from .scalars import (
+    as_scalar_array,
+    is_object_array,
+    value_array,
+    vector_norm,
+    where_elementwise,
+)
 
 __all__ = ["REPRESENTATIONS", "Representation", "get_representation"]
 
@@ -66,14 +73,15 @@ class Representation:
 
         Defined on all of SO(3) except where g itself is infinite (Rodrigues at theta = pi),
         also outside the injectivity ball (there ``f`` is not injective; e.g. ``"sin"`` is
-        ``(R - R^T)^vee`` for every R). ``check=False`` skips the validation of ``R``.
+        ``(R - R^T)^vee`` for every R). ``check=False`` skips the validation of ``R``; ``R`` may
+        then be an object (AutoDiffXd) array.
         """
         if check:
             R = check_rotations(R)
         if self.direct is not None:
             return self.direct(R)
         x = so3_log(R, check=False)
-        theta = np.linalg.norm(x, axis=-1)
+        theta = vector_norm(x)
         return self.g_over_theta(theta)[..., None] * x
 
     def to_rotation(self, y) -> np.ndarray:
@@ -90,10 +98,14 @@ class Representation:
     def jacobian(self, y) -> np.ndarray:
         """``L_y (..., 3, 3)`` with ``dy/dt = L_y omega`` for ``|y| < r'``.
 
-        ``omega`` is the body angular velocity (``dR/dt = R hat(omega)``).
+        ``omega`` is the body angular velocity (``dR/dt = R hat(omega)``). ``y`` may be an
+        object (AutoDiffXd) array (checked on its values).
         """
-        y = self._check_vectors(y, closed=False)
-        theta = self.g_inverse(np.linalg.norm(y, axis=-1))
+        if is_object_array(y):
+            self._check_vectors(value_array(y), closed=False)
+        else:
+            y = self._check_vectors(y, closed=False)
+        theta = self.g_inverse(vector_norm(y))
         return self._jacobian_at(theta, y)
 
     def jacobian_at_rotation_vector(self, x) -> np.ndarray:
@@ -102,10 +114,10 @@ class Representation:
         The Jacobian is evaluated at the true angle ``theta`` (not recovered from ``y``), so it
         is the derivative of ``y = f(R)`` wherever ``f`` is smooth, also outside the image ball
         where :meth:`jacobian` cannot invert ``g`` (e.g. ``"sin"`` beyond ``theta = pi/2``).
-        No validation (hot path).
+        No validation (hot path); ``x`` may be an object (AutoDiffXd) array.
         """
-        x = np.asarray(x, dtype=float)
-        theta = np.linalg.norm(x, axis=-1)
+        x = as_scalar_array(x)
+        theta = vector_norm(x)
         y = self.g_over_theta(theta)[..., None] * x
         return y, self._jacobian_at(theta, y)
 
@@ -176,6 +188,8 @@ class Representation:
 
 
 def _series(small, approx, exact_fn, x):
+    if is_object_array(x):
+        return where_elementwise(small, approx, exact_fn, x)
     safe = np.where(small, 1.0, x)
     with np.errstate(divide="ignore", invalid="ignore"):
         exact = exact_fn(safe)
@@ -222,7 +236,7 @@ def _make() -> dict[str, Representation]:
     reps = {}
 
     def asarray(f):
-        return lambda t: f(np.asarray(t, dtype=float))
+        return lambda t: f(as_scalar_array(t))
 
     # axis-angle: g = theta
     reps["axis_angle"] = Representation(

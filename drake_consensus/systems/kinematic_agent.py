@@ -14,20 +14,29 @@ vectorized form (:class:`~drake_consensus.systems.swarm.KinematicSwarm`):
 with elementwise operations only (no BLAS products, whose rounding depends on the batch size),
 so row ``i`` of a batch of ``n`` agents is bit for bit the result for agent ``i`` alone: the
 per-agent and the swarm diagrams integrate the same ODE to the last bit.
+
+:class:`KinematicAgent` is a ``pydrake.systems.scalar_conversion.TemplateSystem``
+(``KinematicAgent_[T]`` for ``T`` in float and AutoDiffXd; ``KinematicAgent`` is
+``KinematicAgent_[None]``, the float system), so ``ToAutoDiffXd()`` and Drake's ``Linearize``
+work on diagrams of it: the two functions above also run on object (AutoDiffXd) arrays.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, BasicVector_, LeafSystem, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
 
 from .. import lie
 from .._checks import check_nonnegative, check_poses, check_positive, check_shape
 from ..layout import POSE_SIZE, TWIST_SIZE, pack_poses, unpack_poses
+from ..scalars import empty_like_scalars, value_array
+from .scalar_types import SCALAR_TYPES
 
 __all__ = [
     "STATE_SIZE",
     "KinematicAgent",
+    "KinematicAgent_",
     "SampledKinematicAgent",
     "kinematic_state_derivative",
     "poses_from_kinematic_state",
@@ -97,7 +106,8 @@ def poses_from_kinematic_state(x: np.ndarray) -> np.ndarray:
 
     The homogeneous quaternion-to-rotation map ``R(q / |q|) = (quadratic form of q) / |q|^2``;
     equal to ``lie.quaternion_to_rotation`` to rounding. Unchecked fast path (a zero quaternion
-    gives NaN); row ``i`` does not depend on the other rows, bit for bit.
+    gives NaN); row ``i`` does not depend on the other rows, bit for bit. ``x`` may be an object
+    (AutoDiffXd) array.
     """
     q = x[:, :4]
     n = q.shape[0]
@@ -106,7 +116,7 @@ def poses_from_kinematic_state(x: np.ndarray) -> np.ndarray:
     t *= _ROT_SIGN
     s = t[:, 0:10] + t[:, 10:20]
     s += t[:, 20:30] + t[:, 30:40]
-    out = np.empty((n, POSE_SIZE))
+    out = empty_like_scalars((n, POSE_SIZE), x)
     np.divide(s[:, :9], s[:, 9:], out=out[:, :9])
     out[:, 9:] = x[:, 4:]
     return out
@@ -126,13 +136,14 @@ def kinematic_state_derivative(
     attracting without changing ``R(q/|q|)``): ``dG/dt = G xi^`` of docs/conventions.md.
     ``poses`` may pass the ``(n, 12)`` rows of :func:`poses_from_kinematic_state` of ``x`` if
     they are at hand (the systems pass their cached pose output). Unchecked fast path; row ``i``
-    does not depend on the other rows, bit for bit.
+    does not depend on the other rows, bit for bit. The arrays may be object (AutoDiffXd)
+    arrays.
     """
     q = x[:, :4]
     n = q.shape[0]
     if poses is None:
         poses = poses_from_kinematic_state(x)
-    out = np.empty((n, STATE_SIZE))
+    out = empty_like_scalars((n, STATE_SIZE), x, xi, poses)
     t = q.take(_DQ_J, axis=1)
     t *= xi.take(_DQ_L, axis=1)
     t *= _DQ_SIGN
@@ -157,97 +168,126 @@ def _check_single_pose(value, name: str) -> np.ndarray:
     return G
 
 
-class KinematicAgent(LeafSystem):
-    """A rigid body whose body twist is the input: ``dR/dt = R hat(omega)``, ``dT/dt = R v``.
+@TemplateSystem.define("KinematicAgent_", T_list=SCALAR_TYPES)
+def KinematicAgent_(T):
+    """``KinematicAgent_[T]``: the kinematic agent for the scalar type ``T`` (Drake's
+    ``TemplateSystem``; ``KinematicAgent`` is the float system ``KinematicAgent_[None]``)."""
 
-    .. pydrake_system::
+    class Impl(LeafSystem_[T]):
+        """A rigid body whose body twist is the input: ``dR/dt = R hat(omega)``, ``dT/dt = R v``.
 
-        name: KinematicAgent
-        input_ports:
-        - twist
-        output_ports:
-        - pose
+        .. pydrake_system::
 
-    - ``twist`` (6): the body twist ``xi = [omega; v]`` of the agent, both expressed in its
-      body frame F_i (rad/s, m/s).
-    - ``pose`` (12): ``G_i = X_WBi`` packed as ``[R.ravel() (row-major), T]``
-      (:func:`drake_consensus.layout.pack_poses`); it depends on the state only (no direct
-      feedthrough), so controllers may close the loop around it.
+            name: KinematicAgent
+            input_ports:
+            - twist
+            output_ports:
+            - pose
 
-    State (continuous, 7): ``[q_wxyz, T]``, the unit quaternion of ``R_i = R_WBi`` (Drake's
-    ``Quaternion.wxyz()`` order) and the position ``T_i = p_WoBio_W`` (m). The dynamics are ::
+        - ``twist`` (6): the body twist ``xi = [omega; v]`` of the agent, both expressed in its
+          body frame F_i (rad/s, m/s).
+        - ``pose`` (12): ``G_i = X_WBi`` packed as ``[R.ravel() (row-major), T]``
+          (:func:`drake_consensus.layout.pack_poses`); it depends on the state only (no direct
+          feedthrough), so controllers may close the loop around it.
 
-        dq/dt = 1/2 q (x) [0, omega] + lambda (1 - |q|^2) q
-        dT/dt = R(q / |q|) v
+        State (continuous, 7): ``[q_wxyz, T]``, the unit quaternion of ``R_i = R_WBi`` (Drake's
+        ``Quaternion.wxyz()`` order) and the position ``T_i = p_WoBio_W`` (m). The dynamics are ::
 
-    with ``(x)`` the Hamilton product. The second term of ``dq/dt`` is Baumgarte-type constraint
-    stabilisation: it vanishes on the unit sphere, is orthogonal to the (tangent) first term,
-    and makes ``|q|^2 = 1`` an exponentially attracting invariant set,
-    ``d(|q|^2 - 1)/dt = -2 lambda |q|^2 (|q|^2 - 1)``, so integration errors in the norm are
-    damped with rate ``2 lambda`` instead of accumulating (``lambda = norm_stabilization``,
-    1/s, default 1).
+            dq/dt = 1/2 q (x) [0, omega] + lambda (1 - |q|^2) q
+            dT/dt = R(q / |q|) v
 
-    Why the rotation stays orthogonal: the state carries a quaternion, not a matrix, so no
-    integration error can make ``R`` non-orthogonal; it can only change ``|q|`` (damped, see
-    above) or move ``q`` along the sphere (an attitude error of the size of the integrator's
-    tolerance). The output uses ``q / |q|``, whose rotation matrix is orthogonal to rounding
-    error (``|R^T R - I| ~ 1e-16``) regardless of the integrator, time horizon or accuracy; the
-    test suite checks ``< 1e-9`` after 1000 s under a persistent non-trivial twist.
+        with ``(x)`` the Hamilton product. The second term of ``dq/dt`` is Baumgarte-type
+        constraint stabilisation: it vanishes on the unit sphere, is orthogonal to the (tangent)
+        first term, and makes ``|q|^2 = 1`` an exponentially attracting invariant set,
+        ``d(|q|^2 - 1)/dt = -2 lambda |q|^2 (|q|^2 - 1)``, so integration errors in the norm are
+        damped with rate ``2 lambda`` instead of accumulating (``lambda = norm_stabilization``,
+        1/s, default 1).
 
-    Args:
-        initial_pose: ``(4, 4)`` element of SE(3), the default (model) pose ``G_i(0)``;
-            None for the identity.
-        norm_stabilization: ``lambda`` (1/s), a non-negative rate; 0 disables the term.
-    """
+        Why the rotation stays orthogonal: the state carries a quaternion, not a matrix, so no
+        integration error can make ``R`` non-orthogonal; it can only change ``|q|`` (damped, see
+        above) or move ``q`` along the sphere (an attitude error of the size of the integrator's
+        tolerance). The output uses ``q / |q|``, whose rotation matrix is orthogonal to rounding
+        error (``|R^T R - I| ~ 1e-16``) regardless of the integrator, time horizon or accuracy;
+        the test suite checks ``< 1e-9`` after 1000 s under a persistent non-trivial twist.
 
-    def __init__(self, *, initial_pose=None, norm_stabilization: float = 1.0):
-        super().__init__()
-        G0 = np.eye(4) if initial_pose is None else _check_single_pose(initial_pose, "initial_pose")
-        self._lambda = check_nonnegative(norm_stabilization, "norm_stabilization")
-        self.DeclareContinuousState(BasicVector(self._pose_to_state(G0)))
-        self._twist_port = self.DeclareVectorInputPort(name="twist", size=TWIST_SIZE)
-        self._pose_port = self.DeclareVectorOutputPort(
-            name="pose",
-            size=POSE_SIZE,
-            calc=self._CalcPose,
-            prerequisites_of_calc={self.xc_ticket()},
-        )
+        Scalar types: a ``TemplateSystem`` (``KinematicAgent_[T]``), so ``ToAutoDiffXd()`` and
+        Drake's ``Linearize`` apply; the float system is ``KinematicAgent``.
 
-    def get_twist_input_port(self):
-        """The ``twist`` input port (6)."""
-        return self._twist_port
-
-    def get_pose_output_port(self):
-        """The ``pose`` output port (12)."""
-        return self._pose_port
-
-    @staticmethod
-    def _pose_to_state(G: np.ndarray) -> np.ndarray:
-        return np.concatenate([lie.rotation_to_quaternion(G[:3, :3]), G[:3, 3]])
-
-    def SetPose(self, context, G) -> None:
-        """Set the state in this system's ``context`` to the pose ``G (4, 4)`` in SE(3)."""
-        G = _check_single_pose(G, "G")
-        context.SetContinuousState(self._pose_to_state(G))
-
-    def GetPose(self, context) -> np.ndarray:
-        """The pose ``G (4, 4)`` in this system's ``context`` (rotation from ``q / |q|``).
-
-        The value of the ``pose`` output, unpacked.
+        Args:
+            initial_pose: ``(4, 4)`` element of SE(3), the default (model) pose ``G_i(0)``;
+                None for the identity.
+            norm_stabilization: ``lambda`` (1/s), a non-negative rate; 0 disables the term.
         """
-        return unpack_poses(self._pose_port.Eval(context), 1)[0]
 
-    def _CalcPose(self, context, output) -> None:
-        x = context.get_continuous_state_vector().CopyToVector()
-        output.SetFromVector(poses_from_kinematic_state(x.reshape(1, STATE_SIZE))[0])
+        def _construct(self, *, initial_pose=None, norm_stabilization: float = 1.0, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            G0 = (
+                np.eye(4)
+                if initial_pose is None
+                else _check_single_pose(initial_pose, "initial_pose")
+            )
+            self._G0 = G0
+            self._lambda = check_nonnegative(norm_stabilization, "norm_stabilization")
+            x0 = Impl._pose_to_state(G0)
+            self.DeclareContinuousState(BasicVector(x0) if T is float else BasicVector_[T](x0))
+            self._twist_port = self.DeclareVectorInputPort(name="twist", size=TWIST_SIZE)
+            self._pose_port = self.DeclareVectorOutputPort(
+                name="pose",
+                size=POSE_SIZE,
+                calc=self._CalcPose,
+                prerequisites_of_calc={self.xc_ticket()},
+            )
 
-    def DoCalcTimeDerivatives(self, context, derivatives) -> None:
-        x = context.get_continuous_state_vector().CopyToVector().reshape(1, STATE_SIZE)
-        xi = self._twist_port.Eval(context).reshape(1, TWIST_SIZE)
-        # The pose output is cached in this context (the controllers have just read it).
-        pose = self._pose_port.Eval(context).reshape(1, POSE_SIZE)
-        x_dot = kinematic_state_derivative(x, xi, self._lambda, pose)
-        derivatives.get_mutable_vector().SetFromVector(x_dot[0])
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(
+                self,
+                initial_pose=other._G0,
+                norm_stabilization=other._lambda,
+                converter=converter,
+            )
+
+        def get_twist_input_port(self):
+            """The ``twist`` input port (6)."""
+            return self._twist_port
+
+        def get_pose_output_port(self):
+            """The ``pose`` output port (12)."""
+            return self._pose_port
+
+        @staticmethod
+        def _pose_to_state(G: np.ndarray) -> np.ndarray:
+            return np.concatenate([lie.rotation_to_quaternion(G[:3, :3]), G[:3, 3]])
+
+        def SetPose(self, context, G) -> None:
+            """Set the state in this system's ``context`` to the pose ``G (4, 4)`` in SE(3)."""
+            G = _check_single_pose(G, "G")
+            context.SetContinuousState(Impl._pose_to_state(G))
+
+        def GetPose(self, context) -> np.ndarray:
+            """The pose ``G (4, 4)`` in this system's ``context`` (rotation from ``q / |q|``).
+
+            The value of the ``pose`` output, unpacked (its float values for AutoDiffXd).
+            """
+            return unpack_poses(value_array(self._pose_port.Eval(context)), 1)[0]
+
+        def _CalcPose(self, context, output) -> None:
+            x = context.get_continuous_state_vector().CopyToVector()
+            output.SetFromVector(poses_from_kinematic_state(x.reshape(1, STATE_SIZE))[0])
+
+        def DoCalcTimeDerivatives(self, context, derivatives) -> None:
+            x = context.get_continuous_state_vector().CopyToVector().reshape(1, STATE_SIZE)
+            xi = self._twist_port.Eval(context).reshape(1, TWIST_SIZE)
+            # The pose output is cached in this context (the controllers have just read it).
+            pose = self._pose_port.Eval(context).reshape(1, POSE_SIZE)
+            x_dot = kinematic_state_derivative(x, xi, self._lambda, pose)
+            derivatives.get_mutable_vector().SetFromVector(x_dot[0])
+
+    return Impl
+
+
+KinematicAgent = KinematicAgent_[None]
+"""The float kinematic agent (``KinematicAgent_[float]``); see :func:`KinematicAgent_`."""
+KinematicAgent.__doc__ = KinematicAgent_[float].__doc__
 
 
 class SampledKinematicAgent(LeafSystem):

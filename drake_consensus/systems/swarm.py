@@ -17,23 +17,33 @@ scenario with ``form: swarm``; the switching-topology and measurement blocks are
   of the current graph (O(|E|)); the edge list lives in a Drake cache entry whose only
   prerequisite is the ``adjacency`` input port, so it is re-derived only when the graph
   switches.
+
+``KinematicSwarm`` and ``SwarmConsensusController`` are ``TemplateSystem`` s
+(``KinematicSwarm_[T]``, ``SwarmConsensusController_[T]``; the public names are the float
+systems), so the swarm diagram of a fixed graph converts to AutoDiffXd for Drake's ``Linearize``
+(:mod:`drake_consensus.analysis`).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, BasicVector_, LeafSystem, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
 
 from .._checks import check_nonnegative, check_pose_stack, check_poses, check_positive
 from ..layout import POSE_SIZE, TWIST_SIZE, pack_poses, unpack_poses
 from ..lie import project_to_rotation, rotation_to_quaternion, se3_exp
-from .consensus_controller import KinematicLawController
+from ..scalars import value_array
+from .consensus_controller import KinematicLawController_
 from .kinematic_agent import STATE_SIZE, kinematic_state_derivative, poses_from_kinematic_state
+from .scalar_types import SCALAR_TYPES
 
 __all__ = [
     "KinematicSwarm",
+    "KinematicSwarm_",
     "SampledKinematicSwarm",
     "SwarmConsensusController",
+    "SwarmConsensusController_",
     "kinematic_state_derivative",
     "poses_from_kinematic_state",
 ]
@@ -49,82 +59,107 @@ def _check_initial_poses(initial_poses) -> np.ndarray:
 # -- leaf systems -----------------------------------------------------------------------------
 
 
-class KinematicSwarm(LeafSystem):
-    """Kinematics ``dG_i/dt = G_i xi_i^`` of all ``n`` agents in one block.
+@TemplateSystem.define("KinematicSwarm_", T_list=SCALAR_TYPES)
+def KinematicSwarm_(T):
+    """``KinematicSwarm_[T]``: all agents' kinematics for the scalar type ``T``."""
 
-    .. pydrake_system::
+    class Impl(LeafSystem_[T]):
+        """Kinematics ``dG_i/dt = G_i xi_i^`` of all ``n`` agents in one block.
 
-        name: KinematicSwarm
-        input_ports:
-        - twists
-        output_ports:
-        - poses
+        .. pydrake_system::
 
-    Continuous state ``7 n``: per agent ``[q_wxyz, T]`` (``q`` the rotation ``R_WBi`` as a
-    quaternion, ``T = p_WoBio_W``), agent 0 first: the stacked states of ``n``
-    ``KinematicAgent`` blocks, with the same derivative (:func:`kinematic_state_derivative`,
-    including the norm-stabilisation term ``lambda (1 - |q|^2) q``).
-    Input ``twists`` (6 n): body twists ``[omega_i; v_i]`` (body frame, rad/s and m/s).
-    Output ``poses`` (12 n): ``[R_i.ravel(), T_i]`` with ``R_i = R(q_i/|q_i|)``; depends on the
-    state only (no direct feedthrough).
+            name: KinematicSwarm
+            input_ports:
+            - twists
+            output_ports:
+            - poses
 
-    Args:
-        initial_poses: ``(n, 4, 4)`` poses ``G_i(0)`` in SE(3) (the default state).
-        norm_stabilization: ``lambda`` (1/s) >= 0, as in ``KinematicAgent``.
-    """
+        Continuous state ``7 n``: per agent ``[q_wxyz, T]`` (``q`` the rotation ``R_WBi`` as a
+        quaternion, ``T = p_WoBio_W``), agent 0 first: the stacked states of ``n``
+        ``KinematicAgent`` blocks, with the same derivative (:func:`kinematic_state_derivative`,
+        including the norm-stabilisation term ``lambda (1 - |q|^2) q``).
+        Input ``twists`` (6 n): body twists ``[omega_i; v_i]`` (body frame, rad/s and m/s).
+        Output ``poses`` (12 n): ``[R_i.ravel(), T_i]`` with ``R_i = R(q_i/|q_i|)``; depends on
+        the state only (no direct feedthrough).
 
-    def __init__(self, *, initial_poses, norm_stabilization: float = 1.0):
-        super().__init__()
-        G0 = _check_initial_poses(initial_poses)
-        self.num_agents = n = G0.shape[0]
-        self._lambda = check_nonnegative(norm_stabilization, "norm_stabilization")
-        self.DeclareContinuousState(BasicVector(self._poses_to_state(G0)))
-        self._twists = self.DeclareVectorInputPort(name="twists", size=TWIST_SIZE * n)
-        self._poses = self.DeclareVectorOutputPort(
-            name="poses",
-            size=POSE_SIZE * n,
-            calc=self._CalcPoses,
-            prerequisites_of_calc={self.xc_ticket()},
-        )
+        Scalar types: a ``TemplateSystem`` (``KinematicSwarm_[T]``); the float system is
+        ``KinematicSwarm``.
 
-    def get_twists_input_port(self):
-        """The ``twists`` input port (6 n)."""
-        return self._twists
+        Args:
+            initial_poses: ``(n, 4, 4)`` poses ``G_i(0)`` in SE(3) (the default state).
+            norm_stabilization: ``lambda`` (1/s) >= 0, as in ``KinematicAgent``.
+        """
 
-    def get_poses_output_port(self):
-        """The ``poses`` output port (12 n)."""
-        return self._poses
-
-    @staticmethod
-    def _poses_to_state(G: np.ndarray) -> np.ndarray:
-        q = rotation_to_quaternion(G[:, :3, :3], check=False)
-        return np.concatenate([q, G[:, :3, 3]], axis=1).ravel()
-
-    def SetPoses(self, context, poses) -> None:
-        """Set the state of ``context`` to the poses ``(n, 4, 4)`` (checked: SE(3))."""
-        G = check_poses(poses, "poses")
-        if G.shape != (self.num_agents, 4, 4):
-            raise ValueError(
-                f"poses must have shape ({self.num_agents}, 4, 4) for this swarm, got {G.shape}"
+        def _construct(self, *, initial_poses, norm_stabilization: float = 1.0, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            G0 = _check_initial_poses(initial_poses)
+            self._G0 = G0
+            self.num_agents = n = G0.shape[0]
+            self._lambda = check_nonnegative(norm_stabilization, "norm_stabilization")
+            x0 = Impl._poses_to_state(G0)
+            self.DeclareContinuousState(BasicVector(x0) if T is float else BasicVector_[T](x0))
+            self._twists = self.DeclareVectorInputPort(name="twists", size=TWIST_SIZE * n)
+            self._poses = self.DeclareVectorOutputPort(
+                name="poses",
+                size=POSE_SIZE * n,
+                calc=self._CalcPoses,
+                prerequisites_of_calc={self.xc_ticket()},
             )
-        context.SetContinuousState(self._poses_to_state(G))
 
-    def GetPoses(self, context) -> np.ndarray:
-        """The poses ``(n, 4, 4)`` in this system's ``context`` (rotations from ``q / |q|``)."""
-        x = context.get_continuous_state_vector().CopyToVector()
-        return unpack_poses(poses_from_kinematic_state(x.reshape(-1, STATE_SIZE)).ravel())
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(
+                self,
+                initial_poses=other._G0,
+                norm_stabilization=other._lambda,
+                converter=converter,
+            )
 
-    def _CalcPoses(self, context, output) -> None:
-        x = context.get_continuous_state_vector().CopyToVector()
-        output.SetFromVector(poses_from_kinematic_state(x.reshape(-1, STATE_SIZE)).ravel())
+        def get_twists_input_port(self):
+            """The ``twists`` input port (6 n)."""
+            return self._twists
 
-    def DoCalcTimeDerivatives(self, context, derivatives) -> None:
-        x = context.get_continuous_state_vector().CopyToVector().reshape(-1, STATE_SIZE)
-        xi = self._twists.Eval(context).reshape(-1, TWIST_SIZE)
-        # The pose output is cached in this context (the controller has just read it).
-        poses = self._poses.Eval(context).reshape(-1, POSE_SIZE)
-        x_dot = kinematic_state_derivative(x, xi, self._lambda, poses)
-        derivatives.get_mutable_vector().SetFromVector(x_dot.ravel())
+        def get_poses_output_port(self):
+            """The ``poses`` output port (12 n)."""
+            return self._poses
+
+        @staticmethod
+        def _poses_to_state(G: np.ndarray) -> np.ndarray:
+            q = rotation_to_quaternion(G[:, :3, :3], check=False)
+            return np.concatenate([q, G[:, :3, 3]], axis=1).ravel()
+
+        def SetPoses(self, context, poses) -> None:
+            """Set the state of ``context`` to the poses ``(n, 4, 4)`` (checked: SE(3))."""
+            G = check_poses(poses, "poses")
+            if G.shape != (self.num_agents, 4, 4):
+                raise ValueError(
+                    f"poses must have shape ({self.num_agents}, 4, 4) for this swarm, got {G.shape}"
+                )
+            context.SetContinuousState(Impl._poses_to_state(G))
+
+        def GetPoses(self, context) -> np.ndarray:
+            """The poses ``(n, 4, 4)`` in this system's ``context`` (rotations from ``q / |q|``;
+            their float values for AutoDiffXd)."""
+            x = value_array(context.get_continuous_state_vector().CopyToVector())
+            return unpack_poses(poses_from_kinematic_state(x.reshape(-1, STATE_SIZE)).ravel())
+
+        def _CalcPoses(self, context, output) -> None:
+            x = context.get_continuous_state_vector().CopyToVector()
+            output.SetFromVector(poses_from_kinematic_state(x.reshape(-1, STATE_SIZE)).ravel())
+
+        def DoCalcTimeDerivatives(self, context, derivatives) -> None:
+            x = context.get_continuous_state_vector().CopyToVector().reshape(-1, STATE_SIZE)
+            xi = self._twists.Eval(context).reshape(-1, TWIST_SIZE)
+            # The pose output is cached in this context (the controller has just read it).
+            poses = self._poses.Eval(context).reshape(-1, POSE_SIZE)
+            x_dot = kinematic_state_derivative(x, xi, self._lambda, poses)
+            derivatives.get_mutable_vector().SetFromVector(x_dot.ravel())
+
+    return Impl
+
+
+KinematicSwarm = KinematicSwarm_[None]
+"""The float swarm plant; see :func:`KinematicSwarm_`."""
+KinematicSwarm.__doc__ = KinematicSwarm_[float].__doc__
 
 
 class SampledKinematicSwarm(LeafSystem):
@@ -201,55 +236,81 @@ class SampledKinematicSwarm(LeafSystem):
         discrete_state.set_value(int(self._state_index), pack_poses(G_next))
 
 
-class SwarmConsensusController(KinematicLawController):
-    """All agents' kinematic consensus (or formation) laws in one block, O(|E|) per evaluation.
+@TemplateSystem.define("SwarmConsensusController_", T_list=SCALAR_TYPES)
+def SwarmConsensusController_(T):
+    """``SwarmConsensusController_[T]``: all agents' kinematic laws for the scalar type ``T``."""
 
-    .. pydrake_system::
+    class Impl(KinematicLawController_[T]):
+        """All agents' kinematic consensus (or formation) laws in one block, O(|E|) per
+        evaluation.
 
-        name: SwarmConsensusController
-        input_ports:
-        - poses
-        - adjacency
-        output_ports:
-        - twists
+        .. pydrake_system::
 
-    Inputs ``poses`` (12 n, possibly measured/noisy) and ``adjacency`` (n * n, ``A.ravel()``;
-    rows are receivers, docs/conventions.md). Output ``twists`` (6 n):
-    ``laws.evaluate_law(law, G, edges, G_star=formation)``, the twist ``[omega_i; v_i]`` of every
-    agent in its body frame. The :class:`~edges.EdgeList` of the current graph is a cache
-    entry (``edge_list``) whose only prerequisite is the ``adjacency`` input port: it is
-    re-derived only when the graph switches (counted in :attr:`num_edge_list_derivations`);
-    the input side is that of the per-agent controller (``consensus_controller.
-    KinematicLawController``).
-    Feed it from a :class:`SwitchingTopology` (``.Fixed(A)`` for a fixed graph): Drake's
-    ``ConstantVectorSource`` declares its output with the default prerequisites, so the edge
-    list would be re-derived at every evaluation (correct, but slower).
+            name: SwarmConsensusController
+            input_ports:
+            - poses
+            - adjacency
+            output_ports:
+            - twists
 
-    Args:
-        num_agents: n >= 1.
-        law: a ``laws.LawSpec`` (the scenario's ``law:`` block).
-        formation: optional ``(n, 4, 4)`` desired poses ``G_i*``; the law then drives the
-            formation coordinates ``G~_i = G_i G_i*^-1`` to consensus.
-    """
+        Inputs ``poses`` (12 n, possibly measured/noisy) and ``adjacency`` (n * n,
+        ``A.ravel()``; rows are receivers, docs/conventions.md). Output ``twists`` (6 n):
+        ``laws.evaluate_law(law, G, edges, G_star=formation)``, the twist ``[omega_i; v_i]`` of
+        every agent in its body frame. The :class:`~edges.EdgeList` of the current graph is a
+        cache entry (``edge_list``) whose only prerequisite is the ``adjacency`` input port: it
+        is re-derived only when the graph switches (counted in
+        :attr:`num_edge_list_derivations`); the input side is that of the per-agent controller
+        (``consensus_controller.KinematicLawController``).
+        Feed it from a :class:`SwitchingTopology` (``.Fixed(A)`` for a fixed graph): Drake's
+        ``ConstantVectorSource`` declares its output with the default prerequisites, so the edge
+        list would be re-derived at every evaluation (correct, but slower).
 
-    def __init__(self, *, num_agents, law, formation=None):
-        super().__init__(
-            num_agents=num_agents,
-            law=law,
-            formation=formation,
-            description="edge list of the adjacency",
-        )
-        self._twists = self.DeclareVectorOutputPort(
-            name="twists",
-            size=TWIST_SIZE * self.num_agents,
-            calc=self._CalcTwists,
-            prerequisites_of_calc={self._poses_port.ticket(), self._edge_list.ticket()},
-        )
+        Scalar types: a ``TemplateSystem`` (``SwarmConsensusController_[T]``); the float system
+        is ``SwarmConsensusController``.
 
-    def get_twists_output_port(self):
-        """The ``twists`` output port (6 n)."""
-        return self._twists
+        Args:
+            num_agents: n >= 1.
+            law: a ``laws.LawSpec`` (the scenario's ``law:`` block).
+            formation: optional ``(n, 4, 4)`` desired poses ``G_i*``; the law then drives the
+                formation coordinates ``G~_i = G_i G_i*^-1`` to consensus.
+        """
 
-    def _CalcTwists(self, context, output) -> None:
-        # The pose bus is read in place (laws.evaluate_law_packed), no (n, 4, 4) unpacking.
-        output.SetFromVector(self._EvalTwists(context).ravel())
+        def _construct(self, *, num_agents, law, formation=None, converter=None):
+            KinematicLawController_[T].__init__(
+                self,
+                num_agents=num_agents,
+                law=law,
+                formation=formation,
+                description="edge list of the adjacency",
+                converter=converter,
+            )
+            self._twists = self.DeclareVectorOutputPort(
+                name="twists",
+                size=TWIST_SIZE * self.num_agents,
+                calc=self._CalcTwists,
+                prerequisites_of_calc={self._poses_port.ticket(), self._edge_list.ticket()},
+            )
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(
+                self,
+                num_agents=other._n,
+                law=other._law,
+                formation=other._G_star,
+                converter=converter,
+            )
+
+        def get_twists_output_port(self):
+            """The ``twists`` output port (6 n)."""
+            return self._twists
+
+        def _CalcTwists(self, context, output) -> None:
+            # The pose bus is read in place (laws.evaluate_law_packed), no (n, 4, 4) unpacking.
+            output.SetFromVector(self._EvalTwists(context).ravel())
+
+    return Impl
+
+
+SwarmConsensusController = SwarmConsensusController_[None]
+"""The float swarm controller; see :func:`SwarmConsensusController_`."""
+SwarmConsensusController.__doc__ = SwarmConsensusController_[float].__doc__
