@@ -17,8 +17,9 @@ own error test (see docs/early_stop.md, "Ensemble accuracy").
 Early stop (optional ``stop_rule``, a :class:`~drake_consensus.stopping.StopRule`): at every
 log sample a discrete update evaluates the runs' disagreements; a run that is *decided* (its
 class provably fixed until the horizon, docs/early_stop.md) is frozen (its derivative is zero
-from then on) and its decision time is kept in the discrete state. ``all_decided`` tells a
-``Simulator`` monitor when to return ``EventStatus.ReachedTermination``.
+from then on, and it is left out of the law's evaluation: a cache entry keeps the rows and the
+edge list of the runs still integrated) and its decision time is kept in the discrete state.
+``all_decided`` tells a ``Simulator`` monitor when to return ``EventStatus.ReachedTermination``.
 """
 
 from __future__ import annotations
@@ -27,7 +28,8 @@ import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from .. import laws
 from .._checks import check_nonnegative, check_poses, check_positive
@@ -135,6 +137,7 @@ class KinematicEnsemble(LeafSystem):
                 f"edge_lists must hold one EdgeList of {n} agents per run ({R} runs), got "
                 f"{len(edge_lists)} lists"
             )
+        self._edge_lists = tuple(edge_lists)
         self._edges = block_diagonal_edges(edge_lists)
         if formation is None:
             self._G_star = self._G_star_inverse = None
@@ -185,6 +188,15 @@ class KinematicEnsemble(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=self._log_period, offset_sec=0.0, update=self._Sample
         )
+        if stop_rule is not None:
+            self._active = self.DeclareCacheEntry(
+                description="agent rows, edge list and formation of the runs still integrated",
+                value_producer=ValueProducer(
+                    allocate=lambda: AbstractValue.Make((None, self._edges, self._G_star)),
+                    calc=self._CalcActive,
+                ),
+                prerequisites_of_calc={self.discrete_state_ticket(self._decisions)},
+            )
 
     @property
     def edges(self) -> EdgeList:
@@ -263,13 +275,33 @@ class KinematicEnsemble(LeafSystem):
             value[R:][newly] = t
             discrete_state.set_value(int(self._decisions), value)
 
+    def _CalcActive(self, context, value) -> None:
+        R, n = self.num_runs, self.num_agents
+        active = context.get_discrete_state(self._decisions).value()[:R] > 0
+        if active.all():
+            value.set_value((None, self._edges, self._G_star))
+            return
+        runs = np.flatnonzero(active)
+        rows = (runs[:, None] * n + np.arange(n)).ravel()
+        edges = block_diagonal_edges([self._edge_lists[k] for k in runs]) if runs.size else None
+        G_star = None if self._G_star is None else self._G_star[rows]
+        value.set_value((rows, edges, G_star))
+
     def DoCalcTimeDerivatives(self, context, derivatives) -> None:
         x = context.get_continuous_state_vector().CopyToVector().reshape(-1, STATE_SIZE)
-        poses = self._poses.Eval(context).reshape(-1, POSE_SIZE)
-        xi = laws.evaluate_law_packed(self._law, poses, self._edges, self._G_star)
-        x_dot = kinematic_state_derivative(x, xi, self._lambda, poses)
-        if self._stop_rule is not None:
-            active = context.get_discrete_state(self._decisions).value()[: self.num_runs]
-            if not active.all():
-                x_dot.reshape(self.num_runs, -1)[active == 0] = 0.0
+        if self._stop_rule is None:
+            rows, edges, G_star = None, self._edges, self._G_star
+        else:  # only the runs still integrated (a cache entry, re-derived when one is decided)
+            rows, edges, G_star = self._active.Eval(context)
+        if rows is None:
+            poses = self._poses.Eval(context).reshape(-1, POSE_SIZE)
+            xi = laws.evaluate_law_packed(self._law, poses, edges, G_star)
+            x_dot = kinematic_state_derivative(x, xi, self._lambda, poses)
+        else:  # the frozen runs' rows stay zero; the others are computed as before, row for row
+            x_dot = np.zeros_like(x)
+            if rows.size:
+                x_active = x[rows]
+                poses = poses_from_kinematic_state(x_active)
+                xi = laws.evaluate_law_packed(self._law, poses, edges, G_star)
+                x_dot[rows] = kinematic_state_derivative(x_active, xi, self._lambda, poses)
         derivatives.get_mutable_vector().SetFromVector(x_dot.ravel())
