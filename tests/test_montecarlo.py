@@ -122,7 +122,10 @@ def _outcomes(summary):
 
 
 def _run_lines(store: Path):
-    return [json.loads(line) for line in store.read_text().splitlines() if '"run"' in line]
+    """The run records of ``store``; a line still being written (no newline yet) is not one."""
+    text = store.read_text()
+    complete = text[: text.rfind("\n") + 1]
+    return [json.loads(line) for line in complete.splitlines() if '"run"' in line]
 
 
 # ------------------------------------------------------------------------------------------
@@ -399,13 +402,15 @@ def test_sigint_terminates_the_pool_and_keeps_what_finished(tmp_path):
                 sys.exit(3)
     """)
     )
-    process = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    process = subprocess.Popen(
+        [sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and (not store.exists() or len(_run_lines(store)) < 3):
         time.sleep(0.05)
     process.send_signal(signal.SIGINT)
-    out, _ = process.communicate(timeout=30)
-    assert process.returncode == 3, out
+    out, err = process.communicate(timeout=30)
+    assert process.returncode == 3, (out, err)
     kept = int(out.split()[-1])
     lines = _run_lines(store)
     assert 3 <= len(lines) == kept < 200
