@@ -68,3 +68,14 @@ def raises(G, edges):
 
 
 NOT_CALLABLE = 3.0
+
+
+def fails_for_far_agents(G, edges):
+    """The saturated law, raising when some agent starts farther than 0.9 m from the origin.
+
+    In a campaign from the unit cube this fails for some runs and not for others (it is
+    evaluated at t = 0 first), so it exercises a campaign whose law raises in some runs only.
+    """
+    if np.linalg.norm(G[:, :3, 3], axis=1).max() > 1.45:
+        raise RuntimeError("an agent is too far from the origin")
+    return saturated_law(G, edges)
