@@ -26,6 +26,7 @@ Modules (private): ``_kinds`` (allowed values of the string keys), ``_schema`` (
 
 from ._io import dump_scenario, load_scenario
 from ._kinds import (
+    FIXED_GRAPH_KINDS,
     FORMATION_KINDS,
     FORMS,
     FRAMES,
@@ -52,6 +53,7 @@ from ._schema import (
 )
 
 __all__ = [
+    "FIXED_GRAPH_KINDS",
     "FORMATION_KINDS",
     "FORMS",
     "FRAMES",
