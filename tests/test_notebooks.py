@@ -58,6 +58,7 @@ def test_notebooks_exist_without_outputs():
         "03_switching_sampled_noisy",
         "04_monte_carlo",
         "05_representations",
+        "06_your_own_law",
     ]
     for path in NOTEBOOKS:
         book = nbformat.read(path, as_version=4)
