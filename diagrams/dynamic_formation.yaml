@@ -10,7 +10,7 @@
 # 6U-CubeSat-like asymmetric inertia. Desired poses G_i*: rotations uniform on B_{pi/2}(I),
 # translations uniform on the unit cube. Initial conditions are drawn in formation coordinates
 # (frame: formation_coordinates): R~_i(0) uniform on B_{0.2}(I) -- the same draws as the
-# consensus file, so Proposition thm:5 applies to the tilde variables with k_i = 3 exactly as
+# consensus file, so Proposition 26 applies to the tilde variables with k_i = 3 exactly as
 # there -- T~_i(0) on the unit cube, and G_i(0) = G~_i(0) G_i*; zero initial velocities
 # (so omega~_i(0) = 0, v~_i(0) = 0). The tilde closed loop is the consensus closed loop: measured
 # formation error max_{i,j} ||G_i^-1 G_j - G_i*^-1 G_j*||_F = 2.8e-4 at t = 5 s, 2.2e-8 at 10 s.

@@ -13,9 +13,9 @@
 # gyroscopic term, so the closed loop does not depend on J or m.
 # Initial conditions: rotations uniform on the ball B_{0.2}(I), translations uniform on the unit
 # cube, zero initial velocities: max_i |(x_i(0), omega-bar_i(0))| = 0.834 (squared 0.70), inside
-# the ball B-bar_{q,6}, q < pi, of Proposition thm:4 in either reading of the paper.
+# the ball B-bar_{q,6}, q < pi, of Proposition 24 in either reading of the paper.
 #
-# Proposition thm:4 does NOT apply: it needs a strongly connected graph, and the paper's example
+# Proposition 24 does NOT apply: it needs a strongly connected graph, and the paper's example
 # (like this file) uses a quasi-strongly connected one. What happens: the ball is still invariant
 # (the proof's V_i = |(x_i, omega-bar_i)|^2 / 2 is non-increasing for every graph), and the agents
 # still converge to x = 0 (all R_i -> I, as in the remark after the proof): the only equilibrium

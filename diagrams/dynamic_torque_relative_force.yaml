@@ -15,7 +15,7 @@
 # Initial conditions: rotations uniform on the ball B_{0.2}(I) (max |x_i(0)| = 0.195 rad),
 # translations uniform on the unit cube, zero initial velocities.
 #
-# Proposition thm:5 (QSC graph, law (19)) applies: with r = pi/2 (injectivity radius of "sin"),
+# Proposition 26 (QSC graph, law (19)) applies: with r = pi/2 (injectivity radius of "sin"),
 # r1 = max |x_i(0)| = 0.195 < r2 < r/2 = 0.785 and q = max |omega-bar'_i(0)| = 1.60, the paper's
 # gain bound k >= q r2 / (r2 - r1) needs k >= 2.13 and the corrected bound of
 # tests/test_dynamic_closed_loop.py, k >= q / (r2 - r1), needs k >= 2.71 (r2 -> r/2): k_i = 3 is

@@ -4,7 +4,7 @@ Each test builds a scenario whose assumptions match a proposition and checks its
 simulated trajectory: consensus (max geodesic / translation disagreement -> 0), strong forward
 invariance of the ball (the max angle max_i d(I, R_i) never increases), divergence of the
 counterexample (13), the formation G_i^-1 G_j -> G_i*^-1 G_j*, and the exponential rate of
-proposition:exponential. Tolerances allow the integrator's accuracy (1e-8 here).
+Proposition 20. Tolerances allow the integrator's accuracy (1e-8 here).
 """
 
 import pathlib
@@ -76,7 +76,7 @@ def _assert_ball_invariant(result):
 
 
 def test_first_law_9_strongly_connected_ball_pi_2():
-    """proposition:first_control_law:1: (9), fixed strongly connected graph, R_i in B_{pi/2}(I)."""
+    """Proposition 8: (9), fixed strongly connected graph, R_i in B_{pi/2}(I)."""
     A = graphs.cycle_graph(N, undirected=True)
     assert graphs.is_strongly_connected(A)
     s = _scenario(
@@ -94,7 +94,7 @@ def test_first_law_9_strongly_connected_ball_pi_2():
 
 
 def test_first_law_10_quasi_strongly_connected_q_below_pi_4():
-    """proposition:first_control_law:2: (10), fixed QSC (not strongly connected), q < pi/4."""
+    """Proposition 9: (10), fixed QSC (not strongly connected), q < pi/4."""
     A = graphs.path_graph(N)
     assert graphs.is_quasi_strongly_connected(A) and not graphs.is_strongly_connected(A)
     s = _scenario(
@@ -142,7 +142,7 @@ def _quasi_strong_union_pair():
     ],
 )
 def test_law_11_uniformly_strongly_connected_switching(representation, q):
-    """thm:1: (11) with q < r and a uniformly strongly connected switching graph."""
+    """Proposition 11: (11) with q < r and a uniformly strongly connected switching graph."""
     assert q < get_representation(representation).injectivity_radius
     first, second = _strong_union_pair()
     horizon, period = 30.0, 0.5
@@ -171,7 +171,7 @@ def test_law_11_uniformly_strongly_connected_switching(representation, q):
     "representation, q", [("axis_angle", 1.4), ("rodrigues", 1.4), ("sin", 0.7)]
 )
 def test_law_12_uniformly_quasi_strongly_connected_switching(representation, q):
-    """thm:2: (12) with q < r/2 and a uniformly quasi-strongly connected switching graph."""
+    """Proposition 14: (12) with q < r/2 and a uniformly quasi-strongly connected switching graph."""
     assert q < get_representation(representation).injectivity_radius / 2
     first, second = _quasi_strong_union_pair()
     horizon, period = 25.0, 0.5
@@ -264,12 +264,12 @@ def test_fig1_formation_is_reached(law):
     assert np.abs(r.velocities[-1]).max() < 1e-8  # the agents come to rest
 
 
-# -- proposition:exponential ----------------------------------------------------------------------
+# -- Proposition 20 ----------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("representation, q", [("axis_angle", 1.4), ("sin", 0.7)])
 def test_exponential_rate_complete_graph_law_12(representation, q):
-    """proposition:exponential: every pair has an edge, (12), g(theta) >= k theta on [0, 2q].
+    """Proposition 20: every pair has an edge, (12), g(theta) >= k theta on [0, 2q].
 
     V(x) = max_{k,l} |x_kl|^2 obeys D+V <= -alpha k V, so V(t) <= V(0) exp(-alpha k t). Near
     consensus (12) linearizes to dx/dt = -g'(0) L x, so V decays at 2 g'(0) lambda_2 with

@@ -8,13 +8,13 @@ explicit data (RigidBodyAgents, per-agent TorqueForceControllers, fixed graph), 
   differences of the logged omega-bar); with (19) and (20) the closed forms
   ``omega-bar'(t) = omega-bar'(0) e^{-kt}`` and ``v-bar(t) = v-bar(0) e^{-kt}``; the same
   identities for the tilde variables along formation runs;
-* Proposition thm:4 (strongly connected graph, law (18)): the paper writes
+* Proposition 24 (strongly connected graph, law (18)): the paper writes
   ``max_i x_i^T x_i + omega-bar_i^T omega-bar_i <= q < pi`` and calls it the ball
   ``B-bar_{q,6}``. We test the ball reading ``max_i |(x_i, omega-bar_i)| <= q`` (radius q, the
   larger set when q > 1) and the stronger statement the Lyapunov argument gives:
   ``max_i V_i = max_i |(x_i, omega-bar_i)|^2 / 2`` is non-increasing, so every ball (either
   reading) is invariant; then x -> 0 (the remark after the proof) and omega -> 0;
-* Proposition thm:5 (quasi-strongly connected graph, law (19)): balls ``B_r`` read as norm
+* Proposition 26 (quasi-strongly connected graph, law (19)): balls ``B_r`` read as norm
   balls ``|x_i| <= r``. The proof's gain bound ``k >= q r2 / (r2 - r1)`` is NOT sufficient for
   this reading (nor for the squared one): identical agents give exactly
   ``|x(t)| = r1 + q (1 - e^{-kt}) / k``, which leaves ``B_{r2}`` when ``r2 < 1``. The correct
@@ -88,7 +88,7 @@ def _simulate(A, law, G0, xi0, T, *, period=0.1, accuracy=1e-8, formation=None):
         dynamic=Dynamic(law=law, inertias=list(J_AGENTS), masses=list(M_AGENTS)),
     )
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ScenarioWarning)  # some runs leave thm:4/thm:5's regions
+        warnings.simplefilter("ignore", ScenarioWarning)  # some runs leave Propositions 24/26's regions
         result = simulate(scenario)
     return result.times, result.poses, result.velocities
 
@@ -184,7 +184,7 @@ def test_laws_19_and_20_error_variables_decay_exactly_exponentially(representati
     assert np.abs(w_bar[0]).max() > 0.1 and np.abs(v_bar[0]).max() > 0.1
 
 
-# -- Proposition thm:4 ------------------------------------------------------------------------
+# -- Proposition 24 ------------------------------------------------------------------------
 
 
 @pytest.mark.slow
@@ -209,11 +209,11 @@ def test_proposition_4_ball_invariance_and_convergence_to_the_identity():
     assert radius.max() <= q + 1e-9
     assert np.diff(radius).max() <= 1e-9, "max_i V_i must be non-increasing"
     assert radius[-1] < 1e-2 * q  # strictly contracting towards 0
-    assert np.abs(x[-1]).max() < 1e-2, "consensus at x = 0 (the remark after thm:4)"
+    assert np.abs(x[-1]).max() < 1e-2, "consensus at x = 0 (the remark after Proposition 24)"
     assert np.abs(xi[-1, :, :3]).max() < 1e-2, "omega -> 0"
 
 
-# -- Proposition thm:5 ------------------------------------------------------------------------
+# -- Proposition 26 ------------------------------------------------------------------------
 
 R1, R2, Q = 0.4, 0.7, 1.0  # r1 < r2 < r/2 = pi/4 for the "sin" representation
 PAPER_GAIN = Q * R2 / (R2 - R1)  # 2.33: the proof's bound

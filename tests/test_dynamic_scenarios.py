@@ -12,7 +12,7 @@
 * the metrics of the figure against scipy's rotation vectors; the figure's lines are the metrics;
 * ``drake-consensus run`` on a dynamic file writes the figure, the velocities plot and an .npz
   with velocities;
-* bad dynamic input raises ValueError naming the key; region warnings of thm:4 and thm:5.
+* bad dynamic input raises ValueError naming the key; region warnings of Propositions 24 and 26.
 """
 
 from __future__ import annotations
@@ -109,7 +109,7 @@ def test_same_seed_same_graph_and_initial_conditions():
     # The formation file draws G~(0) with the same stream: they are the consensus file's G(0).
     assert r[3].formation is not None
     np.testing.assert_allclose(r[3].formation_coordinates(), r[0].initial_poses, atol=1e-12)
-    # The paper's example graph: quasi-strongly connected, not strongly connected (thm:4 fails).
+    # The paper's example graph: quasi-strongly connected, not strongly connected (Proposition 24 does not apply).
     assert not graphs.is_strongly_connected(r[0].initial_adjacency)
 
 
@@ -147,7 +147,7 @@ def test_relative_law_reaches_consensus_within_its_horizon(relative_run):
 
 
 def test_absolute_law_on_the_papers_qsc_graph_converges_at_the_linearized_rate():
-    """thm:4 needs a strongly connected graph; on this QSC graph (18) still converges to x = 0."""
+    """Proposition 24 needs a strongly connected graph; on this QSC graph (18) still converges to x = 0."""
     result = _quiet(simulate, load_scenario(ABSOLUTE))
     x = np.linalg.norm(result.rotation_vectors(), axis=-1).max(axis=1)
     assert x[-1] < 1e-4 * x[0]  # max_i |x_i| = 1.1e-5 rad at t = 20 s from 0.195
