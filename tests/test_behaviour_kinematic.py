@@ -171,7 +171,7 @@ def test_law_11_uniformly_strongly_connected_switching(representation, q):
     "representation, q", [("axis_angle", 1.4), ("rodrigues", 1.4), ("sin", 0.7)]
 )
 def test_law_12_uniformly_quasi_strongly_connected_switching(representation, q):
-    """Proposition 14: (12) with q < r/2 and a uniformly quasi-strongly connected switching graph."""
+    """Proposition 14: (12), q < r/2, a uniformly quasi-strongly connected switching graph."""
     assert q < get_representation(representation).injectivity_radius / 2
     first, second = _quasi_strong_union_pair()
     horizon, period = 25.0, 0.5

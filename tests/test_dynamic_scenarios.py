@@ -109,7 +109,7 @@ def test_same_seed_same_graph_and_initial_conditions():
     # The formation file draws G~(0) with the same stream: they are the consensus file's G(0).
     assert r[3].formation is not None
     np.testing.assert_allclose(r[3].formation_coordinates(), r[0].initial_poses, atol=1e-12)
-    # The paper's example graph: quasi-strongly connected, not strongly connected (Proposition 24 does not apply).
+    # The paper's example graph: QSC, not strongly connected (no Proposition 24).
     assert not graphs.is_strongly_connected(r[0].initial_adjacency)
 
 
@@ -147,7 +147,7 @@ def test_relative_law_reaches_consensus_within_its_horizon(relative_run):
 
 
 def test_absolute_law_on_the_papers_qsc_graph_converges_at_the_linearized_rate():
-    """Proposition 24 needs a strongly connected graph; on this QSC graph (18) still converges to x = 0."""
+    """Proposition 24 needs a strongly connected graph; on this QSC graph (18) still converges."""
     result = _quiet(simulate, load_scenario(ABSOLUTE))
     x = np.linalg.norm(result.rotation_vectors(), axis=-1).max(axis=1)
     assert x[-1] < 1e-4 * x[0]  # max_i |x_i| = 1.1e-5 rad at t = 20 s from 0.195
@@ -269,7 +269,10 @@ BAD = [
         {"dynamic.inertia": [[1.0, 0.5, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]},
         r"dynamic.inertia must be a symmetric matrix",
     ),
-    ({"dynamic.inertia": [[1.0, 0.0], [0.0, 1.0]]}, r"dynamic.inertia must be a \(3, 3\) inertia matrix"),
+    (
+        {"dynamic.inertia": [[1.0, 0.0], [0.0, 1.0]]},
+        r"dynamic.inertia must be a \(3, 3\) inertia matrix",
+    ),
     (
         {"dynamic.inertias": [np.eye(3).tolist()] * 4 + [np.diag([1.0, 1.0, 0.0]).tolist()]},
         r"dynamic.inertias\[4\] must be positive definite",
@@ -280,7 +283,10 @@ BAD = [
     ),
     ({"dynamic.mass": 0.0}, r"dynamic.mass must be positive, got 0.0"),
     ({"dynamic.mass": -12.0}, r"dynamic.mass must be positive, got -12.0"),
-    ({"dynamic.masses": [1.0, 2.0, -1.0, 1.0, 1.0]}, r"dynamic.masses\[2\] must be positive, got -1.0"),
+    (
+        {"dynamic.masses": [1.0, 2.0, -1.0, 1.0, 1.0]},
+        r"dynamic.masses\[2\] must be positive, got -1.0",
+    ),
     ({"dynamic.masses": [1.0]}, r"dynamic.masses must hold 5 masses"),
     (
         {"graph.kind": "switching_random"},
@@ -295,7 +301,10 @@ BAD = [
     ),
     ({"dynamic.law.rotation_gain": 0.0}, r"dynamic.law.rotation_gain"),
     ({"dynamic.law.representation": "euler"}, r"dynamic.law.representation"),
-    ({"dynamic.plant": "mujoco"}, r"dynamic.plant must be one of \['multibody', 'rigid_body'\], got 'mujoco'"),
+    (
+        {"dynamic.plant": "mujoco"},
+        r"dynamic.plant must be one of \['multibody', 'rigid_body'\], got 'mujoco'",
+    ),
     ({"form": "swarm"}, r"form: 'swarm' is only available on the kinematic level"),
 ]
 
