@@ -22,8 +22,9 @@ first-order Taylor approximation in these coordinates (and ``f0``, the drift the
 Disagreement dynamics. The *consensus directions* are the common perturbations: ``delta_i =
 delta`` for all i (in formation mode a common ``delta~`` of the formation coordinates ``G~_i =
 G_i G_i*^-1``, i.e. ``delta_i = Ad(G_i*^-1) delta~``), with zero velocities on the dynamic level.
-Those of them that ``A_t`` maps to zero (the tangent of the set of consensus equilibria; at a
-consensus point of laws (9)-(14) all six, for law (18) only the translations) are projected out:
+Those of them that ``A_t`` maps to zero (the tangent of the set of consensus equilibria, to
+:data:`KERNEL_TOLERANCE`; at a consensus point of laws (9)-(14) all six, for law (18) only the
+translations) are projected out:
 with ``Q`` an orthonormal basis of their orthogonal complement, the disagreement matrix is
 ``Q^T A_t Q``, whose eigenvalues are those of ``A_t`` without the consensus zeros. Components the
 law does not drive (``translation: none`` or ``rotation: none``) are left out: they are constant.
@@ -69,6 +70,8 @@ from .scenario import FIXED_GRAPH_KINDS, Realization, Scenario, realize
 from .simulation import simulate
 
 __all__ = [
+    "EQUILIBRIUM_TOLERANCE",
+    "KERNEL_TOLERANCE",
     "LINEARIZATION_POINTS",
     "VERDICTS",
     "VERDICT_TOLERANCE",
@@ -89,6 +92,9 @@ simulation, or a consensus point (:func:`consensus_poses`)."""
 VERDICTS = ("stable", "unstable", "marginal")
 VERDICT_TOLERANCE = 1e-6
 """Relative tolerance of the verdict: ``|max Re lambda| <= 1e-6 max(1, max |lambda|)``: marginal."""
+KERNEL_TOLERANCE = 1e-6
+"""A consensus direction ``c`` is projected out when ``|A_t c| <= 1e-6 max(1, max |A_t|)`` (exactly
+zero at a consensus point; of the size of the remaining disagreement near one)."""
 EQUILIBRIUM_TOLERANCE = 1e-9
 """``max |f0|`` (tangent coordinates, 1/s units of the state) below which the point counts as an
 equilibrium and Drake's ``Linearize`` is used (else ``FirstOrderTaylorApproximation``)."""
@@ -456,7 +462,7 @@ def disagreement_spectrum(A_t, consensus, driven=None):
     """``(eigenvalues, consensus_basis, basis)`` of a tangent matrix (module docstring).
 
     ``consensus`` ``(N, c)`` spans the consensus directions; those ``A_t`` maps to zero (to
-    ``1e-9 max(1, |A_t|)``) are projected out. ``driven``: a boolean mask ``(N,)`` of the
+    :data:`KERNEL_TOLERANCE`) are projected out. ``driven``: a boolean mask ``(N,)`` of the
     coordinates kept (the others are constant), default all.
     """
     A_t = np.asarray(A_t, dtype=float)
@@ -470,7 +476,7 @@ def disagreement_spectrum(A_t, consensus, driven=None):
     if C.shape[1]:
         C, _ = np.linalg.qr(C)
         _, s, Vt = np.linalg.svd(sub @ C)
-        null = np.concatenate([s, np.zeros(C.shape[1] - s.size)]) <= 1e-9 * scale
+        null = np.concatenate([s, np.zeros(C.shape[1] - s.size)]) <= KERNEL_TOLERANCE * scale
         C0 = C @ Vt[null[: Vt.shape[0]]].T if null.any() else np.zeros((keep.sum(), 0))
     else:
         C0 = np.zeros((keep.sum(), 0))

@@ -17,6 +17,12 @@ Subcommands:
   ``histograms.png`` in DIR; exit 130 when interrupted (finished runs are kept);
   ``--scheduler tcp://HOST:PORT`` runs it on a Dask cluster, ``--path single`` one simulation
   per run (default: the vectorized ensemble when the scenario allows it);
+- ``linearize SCENARIO.yaml [--at initial|final|consensus] [--angle THETA] [--json]``: Drake's
+  linearization of the closed loop on the scenario's fixed graph
+  (:func:`drake_consensus.analysis.linearize_scenario`): the disagreement spectrum with the
+  consensus directions projected out, the rate it predicts and a verdict (stable / unstable /
+  marginal); ``--json`` prints exactly ``{"eigenvalues": [[re, im], ...], "rate": r,
+  "verdict": "..."}``;
 - ``reproduce [--output DIR] [--quick] [--workers K] [--only NAME ...]``: the paper's experiments
   (:func:`drake_consensus.experiments.reproduce`); exit 130 when interrupted (campaign stores
   resume).
@@ -37,7 +43,7 @@ import subprocess
 import sys
 import warnings
 
-from . import plotting
+from . import analysis, plotting
 from .build import build_diagram
 from .experiments import EXPERIMENTS, QUICK_RUNS, reproduce
 from .montecarlo import (
@@ -212,6 +218,43 @@ def _add_reproduce(subparsers):
     p.set_defaults(func=_reproduce_command)
 
 
+def _add_linearize(subparsers):
+    p = subparsers.add_parser(
+        "linearize",
+        help="spectrum, rate and stability of the closed loop linearized with Drake",
+        description=(
+            "Linearize the scenario's closed loop (fixed graph, continuous measurements) with "
+            "Drake in the agents' body tangent coordinates and print the spectrum of the "
+            "disagreement dynamics (consensus directions projected out), the rate -max Re "
+            "lambda and the verdict. At 'consensus' (default) every agent sits at agent 0's "
+            "initial formation coordinate G~_0(0) (with --angle: a rotation of that angle about "
+            "its axis); 'initial' and 'final' (after simulating the horizon) are generally not "
+            "equilibria: there the first-order Taylor approximation is used, and said."
+        ),
+    )
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument(
+        "--at",
+        choices=list(analysis.LINEARIZATION_POINTS),
+        default="consensus",
+        help="where to linearize (default consensus)",
+    )
+    p.add_argument(
+        "--angle",
+        type=float,
+        default=None,
+        metavar="THETA",
+        help="with --at consensus: angle of the common rotation (rad, in [0, pi])",
+    )
+    p.add_argument("--horizon", type=float, default=None, help="override the horizon (s)")
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help='print only {"eigenvalues": [[re, im], ...], "rate": r, "verdict": "..."}',
+    )
+    p.set_defaults(func=_linearize_command)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``drake-consensus``."""
     parser = argparse.ArgumentParser(
@@ -224,6 +267,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_draw(subparsers)
     _add_montecarlo(subparsers)
     _add_reproduce(subparsers)
+    _add_linearize(subparsers)
     return parser
 
 
@@ -383,6 +427,43 @@ def _montecarlo_command(args) -> int:
         f"histograms: {output / 'histograms.png'}"
     )
     return status
+
+
+def _linearize_command(args) -> int:
+    overrides = {} if args.horizon is None else {"horizon": float(args.horizon)}
+    scenario = _load(args.scenario, overrides)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            lin = analysis.linearize_scenario(scenario, args.at, angle=args.angle)
+        except ValueError as error:
+            raise _UsageError(str(error)) from None
+    if args.json:
+        print(json.dumps(lin.to_json()))
+        return 0
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    point = {"consensus": "a consensus point", "initial": "the initial state"}.get(
+        args.at, f"the state at the horizon t = {scenario.horizon:g} s"
+    )
+    if args.at == "consensus" and args.angle is not None:
+        point += f" (common rotation angle {args.angle:g} rad)"
+    print(f"{scenario.name}: linearized at {point} with Drake's {lin.method}")
+    if not lin.at_equilibrium:
+        print(
+            f"  not an equilibrium (max |f0| = {abs(lin.f0).max():.3g}): first-order Taylor "
+            "approximation, the spectrum describes the local flow only"
+        )
+    print(
+        f"  {lin.A.shape[0]} tangent coordinates, {lin.consensus_basis.shape[1]} consensus "
+        f"directions projected out, {lin.eigenvalues.size} disagreement eigenvalues"
+    )
+    print(f"  verdict: {lin.verdict}; rate -max Re lambda = {lin.rate:.6g} 1/s")
+    shown = lin.eigenvalues[:12]
+    text = ", ".join(f"{z.real:.6g}{z.imag:+.6g}i" for z in shown)
+    more = f", ... ({lin.eigenvalues.size - shown.size} more)" if lin.eigenvalues.size > 12 else ""
+    print(f"  eigenvalues (largest real part first): {text}{more}")
+    return 0
 
 
 def _reproduce_command(args) -> int:

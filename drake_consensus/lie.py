@@ -20,7 +20,13 @@ from ._checks import (
     check_rotations,
     check_trailing_shape,
 )
-from .scalars import as_scalar_array, empty_like_scalars, is_object_array, zeros_like_scalars
+from .scalars import (
+    as_scalar_array,
+    empty_like_scalars,
+    is_object_array,
+    vector_norm,
+    zeros_like_scalars,
+)
 
 __all__ = [
     "cross",
@@ -214,7 +220,7 @@ def so3_log(R, *, check: bool = True) -> np.ndarray:
     q = rotation_to_quaternion(R, check=check)
     w = q[..., 0]
     v = q[..., 1:]
-    s = np.linalg.norm(v, axis=-1)
+    s = vector_norm(v)  # np.linalg.norm for floats; no infinite derivative at 0 for AutoDiffXd
     small = s < 1e-12
     # theta / s = 2 atan2(s, w) / s, with its series for tiny s (w ~ 1 there).
     factor = np.where(
