@@ -130,28 +130,20 @@ def _finish(builder, scenario, realization, handles, set_initial_state=None, **l
 def _measurement_settings(scenario: Scenario, realization: Realization) -> dict:
     """Keyword arguments of ``AddMeasurement`` for the scenario's ``measurement:`` block.
 
-    With ``exact_sampled_agents`` the agents' outputs are already sampled: noise-free, the
-    measurement is a pass-through; noisy, the sampler samples at mid-period ``t_k + h/2``,
-    where the agents already hold ``G[k + 1]``, so the controllers see ``G[k]`` (plus noise)
-    at ``t_k`` without the extra sample of delay a sampler at the same instants would add.
+    One rule for both kinds of sampled agents (docs/conventions.md, "Simultaneous events"):
+    the sampler samples at the instants ``t_k = k h`` (at their openings), the controllers see
+    ``G(t_k)`` (plus the noise of sample k) on ``[t_k, t_{k+1})``, and exact sampled agents
+    latch the twist of ``t_k`` at ``t_k``: no delay, no mid-period offset.
     """
     m = scenario.measurement
-    h = float(m.sampling_period)
-    settings = dict(
+    return dict(
         num_agents=scenario.num_agents,
-        sampling_period=h,
+        sampling_period=float(m.sampling_period),
         noise=m.noise,
         magnitude=m.magnitude,
         translation_magnitude=m.translation_magnitude,
         seed=realization.noise_seed,
     )
-    if m.exact_sampled_agents:
-        noisy = m.noise != "none" or m.translation_magnitude > 0
-        if noisy:
-            settings["offset"] = h / 2  # the agents hold G[k+1] on (t_k, t_{k+1}]: no delay
-        else:
-            settings["sampling_period"] = 0.0  # the agents' outputs are already sampled
-    return settings
 
 
 def _add_kinematic_loop(builder, scenario, realization, poses_port):

@@ -37,9 +37,10 @@ by name. Ports are connected by name (``GetInputPort("poses")``), never by index
 Port layouts: docs/architecture.md. Measurement semantics (:func:`AddMeasurement`):
 
 - continuous (``sampling_period == 0``): ``measurement`` is a ``PassThrough`` of the pose bus;
-- sampled, noise-free: Drake's ``ZeroOrderHold(period, 12 n)`` (poses at ``t_k = k h`` held on
-  ``[t_k, t_{k+1})``); the agents integrate the held twist in continuous time;
-- sampled, noisy: :class:`~drake_consensus.systems.NoisyPoseSampler` (with its own seed).
+- sampled, with or without noise: :class:`~drake_consensus.systems.NoisyPoseSampler` (its own
+  seed; ``noise="none"`` is a plain sample-and-hold): the poses at ``t_k = k h`` (plus the
+  noise of sample k) held on ``[t_k, t_{k+1})``, sampled at the opening of each instant so
+  every reader at ``t_k`` sees sample k (docs/conventions.md, "Simultaneous events").
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import RotationalInertia, SpatialInertia
 from pydrake.systems.framework import DiagramBuilder, TriggerType
-from pydrake.systems.primitives import Multiplexer, PassThrough, VectorLogSink, ZeroOrderHold
+from pydrake.systems.primitives import Multiplexer, PassThrough, VectorLogSink
 
 from ._checks import (
     as_float_array,
@@ -469,10 +470,10 @@ def AddMeasurement(
     """Add the measurement of the pose bus (what the controllers see), named ``measurement``.
 
     - ``sampling_period == 0`` (continuous): a ``PassThrough(12 n)``; noise must be ``"none"``;
-    - noise-free sampling: ``ZeroOrderHold(sampling_period, 12 n, offset)``;
-    - noisy sampling (``noise`` additive | on_manifold, or ``translation_magnitude > 0``):
-      :class:`NoisyPoseSampler` with ``magnitude`` (|eta_i|, rad), ``translation_magnitude`` (m),
-      ``seed`` and ``offset`` (s).
+    - sampling (``sampling_period > 0``): :class:`NoisyPoseSampler` with ``noise`` (``"none"``:
+      a plain sample-and-hold, which logs the real ``G(0)`` at ``t = 0``), ``magnitude``
+      (|eta_i|, rad), ``translation_magnitude`` (m), ``seed`` and ``offset`` (s): sample k is
+      ``G(offset + k h)`` with the noise of index k, held until the next one.
 
     Input port 0 takes the true pose bus (connected to ``poses_port`` when given); output port 0
     is the measured pose bus (12 n). Returns the system.
@@ -489,8 +490,6 @@ def AddMeasurement(
                 "sampling_period > 0 (noise is added at sample times)"
             )
         system = PassThrough(POSE_SIZE * n)
-    elif not noisy:
-        system = ZeroOrderHold(period, POSE_SIZE * n, offset_sec=offset)
     else:
         system = NoisyPoseSampler(
             num_agents=n,

@@ -27,7 +27,9 @@ Metrics (all vectorised over time and agent pairs; chunked over time to bound me
   the paper's Figure "Convergence to consensus" (Section 7);
 - :meth:`~SimulationResult.speeds`: ``|omega_i|`` [rad/s] and ``|v_i|`` [m/s] (m, n) each.
 
-Agent "1" of the paper is index 0 here.
+Agent "1" of the paper is index 0 here. Logged values are right limits (the values in force
+from the log time on), so metrics at a log time read the poses, measurements and twists of that
+instant, and :meth:`~SimulationResult.adjacency_at` (right-continuous) pairs with them.
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ import pathlib
 
 import numpy as np
 
+from .instants import switch_index
 from .lie import so3_angle, so3_log
 
 __all__ = ["SimulationResult"]
@@ -92,7 +95,10 @@ class SimulationResult:
     """Logged trajectories of one simulation and the paper's error measures.
 
     Attributes:
-        times: ``(m,)`` log times [s].
+        times: ``(m,)`` log times [s]. Every logged value at ``times[i]`` is the value in force
+            on ``[times[i], times[i] + dt)`` (the right limit: after the switches, samples and
+            noise draws of that instant; docs/conventions.md, "Simultaneous events"), also at
+            ``t = 0`` and at the horizon.
         poses: ``(m, n, 4, 4)`` true poses ``G_i(t)``.
         velocities: ``(m, n, 6)`` body twists ``[omega; v]`` (commanded on the kinematic level,
             the state on the dynamic level) or None.
@@ -177,9 +183,14 @@ class SimulationResult:
         return int(self.times.size)
 
     def adjacency_at(self, t) -> np.ndarray:
-        """The graph active at ``t`` (right-continuous): ``(n, n)`` or ``(*t.shape, n, n)``."""
-        t = np.asarray(t, dtype=float)
-        index = np.searchsorted(self.switching_times, t, side="right")
+        """The graph in force at ``t`` [s]: ``(n, n)`` or ``(*t.shape, n, n)``.
+
+        Right-continuous, with a switching time within the instant tolerance of ``t``
+        (:func:`drake_consensus.instants.switch_index`) counted as reached, so
+        ``adjacency_at(times[i])`` is the graph the logged twists ``velocities[i]`` were
+        computed with (logs are right limits, docs/conventions.md, "Simultaneous events").
+        """
+        index = np.asarray(switch_index(self.switching_times, t))
         table = np.concatenate([self.adjacency[None], self.adjacencies])
         return table[index]
 

@@ -2,10 +2,11 @@
 
 ``simulate(scenario)`` validates the scenario first (so no bad input reaches a pydrake call that
 would end the process), applies the scenario's :class:`~drake_consensus.scenario.Integrator`
-through ``ApplySimulatorConfig`` and advances to slightly past the horizon, so that the periodic
-log sample at the horizon itself is recorded: Drake's periodic events (the ``VectorLogSink``
-loggers publish periodically) fire at ``k * log_period``, which may exceed the horizon by a
-rounding error. Samples past the horizon are dropped.
+through ``ApplySimulatorConfig`` and advances to slightly past the horizon (``HORIZON_SLACK``),
+so that the periodic log sample at the horizon itself is recorded: Drake's periodic events (the
+``VectorLogSink`` loggers publish periodically) fire at ``k * log_period``, which may exceed the
+horizon by a rounding error. Samples past the horizon instant are dropped. Logged values are
+right limits (docs/conventions.md, "Simultaneous events").
 """
 
 from __future__ import annotations
@@ -18,14 +19,22 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from ._checks import check_positive
 from .build import BuiltDiagram, build_diagram
+from .instants import INSTANT_TOLERANCE
 from .layout import POSE_SIZE, TWIST_SIZE, unpack_poses
 from .results import SimulationResult
 from .scenario import Scenario, dump_scenario, load_scenario
 
 __all__ = ["make_simulator", "simulate"]
 
-HORIZON_SLACK = 1e-9
-"""Relative slack past the horizon (a log sample at ``horizon (1 + slack)`` still counts)."""
+HORIZON_SLACK = INSTANT_TOLERANCE
+"""Relative slack past the horizon: :data:`drake_consensus.instants.INSTANT_TOLERANCE`.
+
+The simulation advances to ``horizon (1 + HORIZON_SLACK)`` and keeps the log samples up to
+there: exactly those of the instants up to the horizon itself (a log time within the slack
+*is* the horizon instant, rounded up by Drake's ``k * log_period``). Every event of the horizon
+instant is handled at its opening, before that last sample, so the last sample is the value in
+force at the horizon by the same rule as every other sample (docs/conventions.md,
+"Simultaneous events"); no later instant falls inside the slack."""
 
 
 def make_simulator(built: BuiltDiagram, scenario: Scenario | None = None):
@@ -81,7 +90,7 @@ def simulate(scenario_or_built, *, horizon: float | None = None) -> SimulationRe
     if built.set_initial_state is not None:
         built.set_initial_state(context)
     simulator.Initialize()
-    end_time = horizon * (1.0 + HORIZON_SLACK) + HORIZON_SLACK
+    end_time = horizon * (1.0 + HORIZON_SLACK)
     simulator.AdvanceTo(end_time)
     wall_time = time.perf_counter() - start
 

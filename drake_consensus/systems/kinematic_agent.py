@@ -3,10 +3,11 @@
 Two forms of ``dG/dt = G xi^`` (docs/conventions.md, "Twists"):
 
 - :class:`KinematicAgent` integrates it in continuous time with a quaternion state;
-- :class:`SampledKinematicAgent` propagates it exactly over sample periods with a held twist,
-  ``G <- G exp(xi h)``, as the paper does for its sampled-measurement experiments ("The input
-  is constant between sample points. Thus, we can solve the system exactly between those
-  points").
+- :class:`SampledKinematicAgent` holds the twist of each sample instant and moves exactly with
+  it, ``G(t) = G[k] exp(xi_k (t - t_k))``, ``G[k + 1] = G[k] exp(xi_k h)``, as the paper does
+  for its sampled-measurement experiments ("The input is constant between sample points.
+  Thus, we can solve the system exactly between those points"); the sampled poses are
+  :func:`sampled_kinematic_poses`, shared with the swarm form.
 
 The quaternion kinematics live here once, batched over agents, and are shared with the
 vectorized form (:class:`~drake_consensus.systems.swarm.KinematicSwarm`):
@@ -29,6 +30,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from .. import lie
 from .._checks import check_nonnegative, check_poses, check_positive, check_shape
+from ..instants import INSTANT_TOLERANCE, instant_index, instant_time
 from ..layout import POSE_SIZE, TWIST_SIZE, pack_poses, unpack_poses
 from ..scalars import empty_like_scalars, value_array
 from .scalar_types import SCALAR_TYPES
@@ -38,8 +40,10 @@ __all__ = [
     "KinematicAgent",
     "KinematicAgent_",
     "SampledKinematicAgent",
+    "instant_poses",
     "kinematic_state_derivative",
     "poses_from_kinematic_state",
+    "sampled_kinematic_poses",
 ]
 
 STATE_SIZE = 7
@@ -159,6 +163,46 @@ def kinematic_state_derivative(
     np.add(Rv[:, 0::3], Rv[:, 1::3], out=T_dot)
     T_dot += Rv[:, 2::3]
     return out
+
+
+def instant_poses(G: np.ndarray, xi: np.ndarray, held: int, k: int, period: float) -> np.ndarray:
+    """The poses ``G[k] (n, 4, 4)`` at sample ``k`` of agents at ``G = G[held]`` holding ``xi``.
+
+    ``G[j + 1] = G[j] se3_exp(xi h)`` with the rotation blocks projected onto SO(3) (SVD
+    polar factor), ``k - held`` times (once in a simulation: every sample latches a new
+    twist); ``G`` itself when ``k <= held`` or nothing is held (``held < 0``). Batched over
+    agents with per-agent operations only, so row ``i`` is bit for bit agent ``i`` alone.
+    """
+    P = np.array(G, dtype=float, copy=True)
+    if held < 0:
+        return P
+    for _ in range(k - held):
+        P = P @ lie.se3_exp(xi * period)
+        P[:, :3, :3] = lie.project_to_rotation(P[:, :3, :3])
+    return P
+
+
+def sampled_kinematic_poses(
+    G: np.ndarray, xi: np.ndarray, held: int, t: float, period: float, offset: float = 0.0
+) -> np.ndarray:
+    """Poses ``(n, 4, 4)`` at time ``t`` [s] of sampled kinematic agents (exact solution).
+
+    The agents were at ``G (n, 4, 4)`` at sample ``held`` (time ``offset + held period``) and
+    hold the body twists ``xi (n, 6)`` since: with ``k`` the instant in force at ``t``
+    (:func:`drake_consensus.instants.instant_index`, right-continuous, tolerant) the pose is
+    ``G[k] se3_exp(xi (t - t_k))`` with ``G[k]`` of :func:`instant_poses`, exactly ``G[k]`` at
+    the instant itself. ``held < 0`` (nothing held yet) or ``t`` before sample ``held``: ``G``.
+    """
+    if held < 0:
+        return np.array(G, dtype=float, copy=True)
+    k = instant_index(t, period, offset)
+    if k < held:
+        return np.array(G, dtype=float, copy=True)
+    P = instant_poses(G, xi, held, k, period)
+    s = t - instant_time(k, period, offset)
+    if abs(s) > INSTANT_TOLERANCE * abs(t):
+        P = P @ lie.se3_exp(xi * s)
+    return P
 
 
 def _check_single_pose(value, name: str) -> np.ndarray:
@@ -291,7 +335,7 @@ KinematicAgent.__doc__ = KinematicAgent_[float].__doc__
 
 
 class SampledKinematicAgent(LeafSystem):
-    """A rigid body propagated exactly over sample periods with a held body twist.
+    """A rigid body that holds the body twist of each sample instant and moves exactly with it.
 
     .. pydrake_system::
 
@@ -300,30 +344,32 @@ class SampledKinematicAgent(LeafSystem):
         - twist
         output_ports:
         - pose
+        - held_twist
 
     - ``twist`` (6): the body twist ``xi = [omega; v]`` (body frame, rad/s, m/s); it is read
-      only at the sample times ``t_k = offset + k h`` and held over ``[t_k, t_k + h)``.
-    - ``pose`` (12): ``G_i`` packed as ``[R.ravel(), T]``; the discrete state itself (no direct
-      feedthrough).
+      only at the sample instants ``t_k = offset + k h`` and held over ``[t_k, t_{k+1})``.
+    - ``pose`` (12): ``G_i(t)`` packed as ``[R.ravel(), T]``, the exact solution of
+      ``dG/dt = G xi^`` with the held twist (:func:`sampled_kinematic_poses`)::
 
-    State (discrete, 12): the packed pose. The periodic discrete update at ``t_k`` is ::
+          G(t) = G[k] se3_exp(xi_k (t - t_k))   on [t_k, t_{k+1}),
+          G[k + 1] = G[k] se3_exp(xi_k h)       (the paper's "solve the system exactly")
 
-        G[k + 1] = G[k] se3_exp(xi(t_k) h)
+      It depends on the state and on time, not on the input (no direct feedthrough), and is
+      continuous in time: at an instant ``t_k`` (up to the instant tolerance of
+      :mod:`drake_consensus.instants`) it is exactly ``G[k]``, whether or not this agent's
+      own update at ``t_k`` has been handled yet, so every block that reads it at ``t_k``
+      (a sampler at the instant's opening, a log sample, the update itself) sees ``G[k]``.
+    - ``held_twist`` (6): the twist ``xi_k`` held since the last sample (zero before it).
 
-    the exact solution of ``dG/dt = G xi^`` for a twist held constant over the period ``h``.
-    Drake's discrete-time semantics apply: ``G[k]`` is the value at ``t_k`` (a log sample taken
-    at ``t_k`` shows it), the update at ``t_k`` reads the pre-update context (all agents and
-    controllers see ``G[k]``), and after it the output shows ``G[k + 1]`` until the next
-    sample. Before the first sample (``t < offset``) the agent stays at ``initial_pose``.
-
-    The rotation block is projected back onto SO(3) (SVD polar factor,
-    :func:`drake_consensus.lie.project_to_rotation`) at every update: this changes it by
-    rounding error only, but keeps the orthogonality error from accumulating over millions of
-    samples.
-
-    Feed ``twist`` from a controller that reads the poses without a sample-and-hold of the same
-    period in between: a ``ZeroOrderHold`` or :class:`NoisyPoseSampler` updated at the same
-    instants is read before its own update, which would add one sample of delay.
+    State (discrete): group 0 the pose ``G[k]`` at the last sample (12), group 1 the held
+    twist ``xi_k`` (6), group 2 the index ``k`` of that sample (-1: none yet; then the pose is
+    ``initial_pose`` for all t). The periodic discrete update at ``t_k`` stores ``G[k]`` (the
+    output at ``t_k``) and latches ``xi_k``, the ``twist`` input at ``t_k``, i.e. the law at
+    ``G(t_k)`` (measured by a sampler of the same instants, which samples at the opening of
+    ``t_k``) over the graph ``A(t_k)``. The rotation block is projected back onto SO(3) (SVD
+    polar factor, :func:`drake_consensus.lie.project_to_rotation`) at every sample: this
+    changes it by rounding error only, but keeps the orthogonality error from accumulating
+    over millions of samples.
 
     Args:
         period: the sample period ``h`` > 0 (s).
@@ -335,14 +381,22 @@ class SampledKinematicAgent(LeafSystem):
     def __init__(self, *, period: float, initial_pose=None, offset: float = 0.0):
         super().__init__()
         self._period = check_positive(period, "period")
-        offset = check_nonnegative(offset, "offset")
+        self._offset = check_nonnegative(offset, "offset")
         G0 = np.eye(4) if initial_pose is None else _check_single_pose(initial_pose, "initial_pose")
-        self._state_index = self.DeclareDiscreteState(pack_poses(G0))
+        self._pose_index = self.DeclareDiscreteState(pack_poses(G0))
+        self._twist_index = self.DeclareDiscreteState(TWIST_SIZE)
+        self._sample_index = self.DeclareDiscreteState(BasicVector([-1.0]))
         self._twist_port = self.DeclareVectorInputPort(name="twist", size=TWIST_SIZE)
         self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=self._period, offset_sec=offset, update=self._Propagate
+            period_sec=self._period, offset_sec=self._offset, update=self._Latch
         )
-        self._pose_port = self.DeclareStateOutputPort("pose", self._state_index)
+        self._pose_port = self.DeclareVectorOutputPort(
+            name="pose",
+            size=POSE_SIZE,
+            calc=self._CalcPose,
+            prerequisites_of_calc={self.time_ticket(), self.xd_ticket()},
+        )
+        self._held_twist_port = self.DeclareStateOutputPort("held_twist", self._twist_index)
 
     @property
     def period(self) -> float:
@@ -357,18 +411,43 @@ class SampledKinematicAgent(LeafSystem):
         """The ``pose`` output port (12)."""
         return self._pose_port
 
+    def get_held_twist_output_port(self):
+        """The ``held_twist`` output port (6)."""
+        return self._held_twist_port
+
     def SetPose(self, context, G) -> None:
-        """Set the discrete state in this system's ``context`` to the pose ``G (4, 4)``."""
+        """Hold the pose ``G (4, 4)`` in this system's ``context`` until the next sample.
+
+        Clears the held twist and the sample index: the next sample starts from ``G``.
+        """
         G = _check_single_pose(G, "G")
-        context.SetDiscreteState(int(self._state_index), pack_poses(G))
+        context.SetDiscreteState(int(self._pose_index), pack_poses(G))
+        context.SetDiscreteState(int(self._twist_index), np.zeros(TWIST_SIZE))
+        context.SetDiscreteState(int(self._sample_index), [-1.0])
 
     def GetPose(self, context) -> np.ndarray:
-        """The pose ``G (4, 4)`` held in this system's ``context``."""
-        return unpack_poses(context.get_discrete_state(self._state_index).value(), 1)[0]
+        """The pose ``G (4, 4)`` at the time of this system's ``context`` (the ``pose`` output)."""
+        return unpack_poses(self._pose_port.Eval(context), 1)[0]
 
-    def _Propagate(self, context, discrete_state) -> None:
-        G = unpack_poses(context.get_discrete_state(self._state_index).value(), 1)[0]
-        xi = self._twist_port.Eval(context)
-        G_next = G @ lie.se3_exp(xi * self._period)
-        G_next[:3, :3] = lie.project_to_rotation(G_next[:3, :3])
-        discrete_state.set_value(int(self._state_index), pack_poses(G_next))
+    def _held(self, context):
+        G = unpack_poses(context.get_discrete_state(self._pose_index).value(), 1)
+        xi = context.get_discrete_state(self._twist_index).value().reshape(1, TWIST_SIZE)
+        k = round(float(context.get_discrete_state(self._sample_index).value()[0]))
+        return G, xi, k
+
+    def _CalcPose(self, context, output) -> None:
+        G, xi, k = self._held(context)
+        t = context.get_time()
+        output.SetFromVector(
+            pack_poses(sampled_kinematic_poses(G, xi, k, t, self._period, self._offset))
+        )
+
+    def _Latch(self, context, discrete_state) -> None:
+        G, xi, held = self._held(context)
+        k = instant_index(context.get_time(), self._period, self._offset)
+        if k <= held:
+            return  # this instant's twist is held already (the state stays as it is)
+        G_k = instant_poses(G, xi, held, k, self._period)
+        discrete_state.set_value(int(self._pose_index), pack_poses(G_k))
+        discrete_state.set_value(int(self._twist_index), self._twist_port.Eval(context))
+        discrete_state.set_value(int(self._sample_index), [float(k)])

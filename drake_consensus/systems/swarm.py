@@ -11,8 +11,9 @@ scenario with ``form: swarm``; the switching-topology and measurement blocks are
   function (``kinematic_agent.kinematic_state_derivative``, re-exported here, including the
   quaternion norm-stabilisation term; bit for bit the per-agent rows), so an integrator sees
   the identical state vector and derivative.
-* :class:`SampledKinematicSwarm`: exact sampled-data plant, ``G_i <- G_i exp(h xi_i^)`` every
-  ``period`` (discrete state ``12 n``).
+* :class:`SampledKinematicSwarm`: exact sampled-data plant, each agent holding the twist of
+  each sample instant, ``G_i(t) = G_i[k] exp((t - t_k) xi_i[k]^)`` (the per-agent block's
+  functions).
 * :class:`SwarmConsensusController`: ``laws.evaluate_law`` over the :class:`~edges.EdgeList`
   of the current graph (O(|E|)); the edge list lives in a Drake cache entry whose only
   prerequisite is the ``adjacency`` input port, so it is re-derived only when the graph
@@ -31,11 +32,18 @@ from pydrake.systems.framework import BasicVector, BasicVector_, LeafSystem, Lea
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from .._checks import check_nonnegative, check_pose_stack, check_poses, check_positive
+from ..instants import instant_index
 from ..layout import POSE_SIZE, TWIST_SIZE, pack_poses, unpack_poses
-from ..lie import project_to_rotation, rotation_to_quaternion, se3_exp
+from ..lie import rotation_to_quaternion
 from ..scalars import value_array
 from .consensus_controller import KinematicLawController_
-from .kinematic_agent import STATE_SIZE, kinematic_state_derivative, poses_from_kinematic_state
+from .kinematic_agent import (
+    STATE_SIZE,
+    instant_poses,
+    kinematic_state_derivative,
+    poses_from_kinematic_state,
+    sampled_kinematic_poses,
+)
 from .scalar_types import SCALAR_TYPES
 
 __all__ = [
@@ -163,7 +171,7 @@ KinematicSwarm.__doc__ = KinematicSwarm_[float].__doc__
 
 
 class SampledKinematicSwarm(LeafSystem):
-    """Exact sampled-data kinematics of all agents: ``G_i <- G_i exp(h xi_i^)`` every ``h``.
+    """Exact sampled-data kinematics of all agents: each holds the twist of each sample instant.
 
     .. pydrake_system::
 
@@ -172,15 +180,22 @@ class SampledKinematicSwarm(LeafSystem):
         - twists
         output_ports:
         - poses
+        - held_twists
 
-    The ``n`` ``SampledKinematicAgent`` blocks in one: discrete state ``12 n`` (the pose bus
-    ``[R_i.ravel(), T_i]``), updated by a periodic discrete event at ``t_k = offset + k h``::
+    The ``n`` ``SampledKinematicAgent`` blocks in one, with the same functions
+    (``kinematic_agent.sampled_kinematic_poses`` and ``instant_poses``; bit for bit the
+    per-agent rows). Output ``poses`` (12 n): the exact solution with the held twists::
 
-        G_i[k + 1] = G_i[k] se3_exp(xi_i(t_k) h)
+        G_i(t) = G_i[k] se3_exp(xi_i[k] (t - t_k))  on [t_k, t_{k+1}),  t_k = offset + k h,
+        G_i[k + 1] = G_i[k] se3_exp(xi_i[k] h)
 
-    the exact solution of ``dG/dt = G xi^`` for twists held over ``[t_k, t_k + h)`` (the paper's
-    sampled experiments), with the rotation blocks projected back onto SO(3) (SVD polar
-    factor) at every update, as the per-agent block does. Output ``poses`` (12 n) is the state.
+    (the paper's sampled experiments), exactly ``G_i[k]`` at the instant ``t_k`` (up to the
+    instant tolerance of :mod:`drake_consensus.instants`) whether or not this block's own
+    update at ``t_k`` has been handled; it depends on state and time, not on the input.
+    Output ``held_twists`` (6 n): the twists held since the last sample. State (discrete):
+    the poses ``G_i[k]`` (12 n), the held twists (6 n), the sample index ``k`` (-1: none yet,
+    the poses are ``initial_poses``). The periodic update at ``t_k`` stores ``G_i[k]`` and
+    latches the ``twists`` input at ``t_k``, with the rotation blocks projected onto SO(3).
 
     Args:
         period: the sampling period ``h > 0`` (s).
@@ -191,15 +206,23 @@ class SampledKinematicSwarm(LeafSystem):
     def __init__(self, *, period: float, initial_poses, offset: float = 0.0):
         super().__init__()
         self._period = check_positive(period, "period")
-        offset = check_nonnegative(offset, "offset")
+        self._offset = check_nonnegative(offset, "offset")
         G0 = _check_initial_poses(initial_poses)
         self.num_agents = n = G0.shape[0]
-        self._state_index = self.DeclareDiscreteState(pack_poses(G0))
+        self._pose_index = self.DeclareDiscreteState(pack_poses(G0))
+        self._twist_index = self.DeclareDiscreteState(TWIST_SIZE * n)
+        self._sample_index = self.DeclareDiscreteState(BasicVector([-1.0]))
         self._twists = self.DeclareVectorInputPort(name="twists", size=TWIST_SIZE * n)
         self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=self._period, offset_sec=offset, update=self._Propagate
+            period_sec=self._period, offset_sec=self._offset, update=self._Latch
         )
-        self._poses = self.DeclareStateOutputPort("poses", self._state_index)
+        self._poses = self.DeclareVectorOutputPort(
+            name="poses",
+            size=POSE_SIZE * n,
+            calc=self._CalcPoses,
+            prerequisites_of_calc={self.time_ticket(), self.xd_ticket()},
+        )
+        self._held_twists = self.DeclareStateOutputPort("held_twists", self._twist_index)
 
     @property
     def period(self) -> float:
@@ -214,26 +237,51 @@ class SampledKinematicSwarm(LeafSystem):
         """The ``poses`` output port (12 n)."""
         return self._poses
 
+    def get_held_twists_output_port(self):
+        """The ``held_twists`` output port (6 n)."""
+        return self._held_twists
+
     def SetPoses(self, context, poses) -> None:
-        """Set the discrete state in this system's ``context`` to ``poses (n, 4, 4)``."""
+        """Hold ``poses (n, 4, 4)`` in this system's ``context`` until the next sample.
+
+        Clears the held twists and the sample index: the next sample starts from ``poses``.
+        """
         G = check_poses(poses, "poses")
         if G.shape != (self.num_agents, 4, 4):
             raise ValueError(
                 f"poses must have shape ({self.num_agents}, 4, 4) for this swarm, got {G.shape}"
             )
-        context.SetDiscreteState(int(self._state_index), pack_poses(G))
+        context.SetDiscreteState(int(self._pose_index), pack_poses(G))
+        context.SetDiscreteState(int(self._twist_index), np.zeros(TWIST_SIZE * self.num_agents))
+        context.SetDiscreteState(int(self._sample_index), [-1.0])
 
     def GetPoses(self, context) -> np.ndarray:
-        """The poses ``(n, 4, 4)`` held in this system's ``context``."""
-        return unpack_poses(context.get_discrete_state(self._state_index).value(), self.num_agents)
+        """The poses ``(n, 4, 4)`` at the time of this system's ``context`` (``poses``)."""
+        return unpack_poses(self._poses.Eval(context), self.num_agents)
 
-    def _Propagate(self, context, discrete_state) -> None:
+    def _held(self, context):
         n = self.num_agents
-        G = unpack_poses(context.get_discrete_state(self._state_index).value(), n)
-        xi = self._twists.Eval(context).reshape(n, TWIST_SIZE)
-        G_next = G @ se3_exp(xi * self._period)
-        G_next[:, :3, :3] = project_to_rotation(G_next[:, :3, :3])
-        discrete_state.set_value(int(self._state_index), pack_poses(G_next))
+        G = unpack_poses(context.get_discrete_state(self._pose_index).value(), n)
+        xi = context.get_discrete_state(self._twist_index).value().reshape(n, TWIST_SIZE)
+        k = round(float(context.get_discrete_state(self._sample_index).value()[0]))
+        return G, xi, k
+
+    def _CalcPoses(self, context, output) -> None:
+        G, xi, k = self._held(context)
+        t = context.get_time()
+        output.SetFromVector(
+            pack_poses(sampled_kinematic_poses(G, xi, k, t, self._period, self._offset))
+        )
+
+    def _Latch(self, context, discrete_state) -> None:
+        G, xi, held = self._held(context)
+        k = instant_index(context.get_time(), self._period, self._offset)
+        if k <= held:
+            return  # this instant's twists are held already (the state stays as it is)
+        G_k = instant_poses(G, xi, held, k, self._period)
+        discrete_state.set_value(int(self._pose_index), pack_poses(G_k))
+        discrete_state.set_value(int(self._twist_index), self._twists.Eval(context))
+        discrete_state.set_value(int(self._sample_index), [float(k)])
 
 
 @TemplateSystem.define("SwarmConsensusController_", T_list=SCALAR_TYPES)

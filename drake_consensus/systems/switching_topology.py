@@ -1,4 +1,4 @@
-"""The switching graph signal sigma(t) as a Drake source: A(t) switched exactly at t_k."""
+"""The switching graph signal sigma(t) as a Drake source: A(t) switched at the instants t_k."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from ..graphs import SwitchingSchedule
+from ..instants import opening_period, opening_time, switch_index
 
 __all__ = ["SwitchingTopology"]
 
@@ -26,38 +27,40 @@ class SwitchingTopology(LeafSystem):
         - adjacency
 
     - ``adjacency`` (n * n): ``A(t).ravel()`` (row-major; rows are receivers). It depends on
-      the discrete state only (no inputs, no time dependence), so consumers' caches are
-      invalidated only at switching events.
+      the discrete state only (no inputs, no time dependence), so consumers' caches (the
+      controllers' edge lists) are invalidated only when the graph index changes.
 
-    State (discrete, one entry): the index k of the current graph among the schedule's graphs
+    State (discrete, one entry): the index of the current graph among the schedule's graphs
     (0: the initial graph, k + 1: the graph from ``t_k`` on), so a switch writes one number
     instead of copying an ``(n, n)`` matrix. ``A(t)`` is piecewise constant and
     right-continuous (docs/conventions.md, "Switching"): ``A(t) = adjacencies[k]`` on
     ``[t_k, t_{k+1})`` with ``t_k = switching_times[k]``.
 
-    Exact switching: the graph changes in a discrete-update event at exactly ``t_k``, so
-    the simulator ends an integration step at ``t_k`` and integrates from ``t_k`` on with the
-    new graph (Drake's ``Simulator`` documentation: a step never passes the next timed event,
-    and timed events are handled before the step that starts at their time). The events are
+    Switching at the instant: the index is set by a discrete update at the **opening** of
+    each switching instant, ``t_k (1 - 1e-12)`` (:mod:`drake_consensus.instants`), strictly
+    before every floating-point representation of ``t_k`` that other blocks' events may have
+    (Drake computes periodic event times as ``offset + k period``, which rounds nominally equal
+    instants differently). So every reader at ``t_k`` (a log sample, a sampled agent's
+    update, a sampler, the integration from ``t_k`` on) sees ``A(t_k)``, whatever the order
+    Drake happens to process it in, and an integration step ends at the opening (Drake's
+    ``Simulator`` documentation: a step never passes the next timed event). The handler
+    recovers the index from its event time with
+    :func:`~drake_consensus.instants.switch_index` (switching times within the instant
+    tolerance of it count as reached, so nominally equal switching times of several agents
+    switch together) and reports ``EventStatus.DidNothing()`` when the index is unchanged.
+    The events are
 
     - when ``schedule.period`` is set (:meth:`SwitchingSchedule.periodic`) and the times equal
-      Drake's sample times ``offset + k period`` to rounding: one periodic event with that
-      period and offset, the graph index recovered from the time as
-      ``round((t - offset) / period)`` (after the last switch the event keeps firing but
-      reports ``EventStatus.DidNothing()``, so the state and the consumers' caches are left
-      alone);
-    - otherwise one periodic event per switching time, with offset ``t_k`` and a huge finite
-      period (1e9 s).
-
-    Drake's semantics at ``t_k``: the handler sees the pre-switch context, so a log sample
-    taken exactly at ``t_k`` shows the **old** graph; everything evaluated after the event
-    (the integration from ``t_k`` on, the next log sample) sees the new one.
+      ``offset + k period`` to rounding: one periodic event at the openings
+      (:func:`~drake_consensus.instants.opening_period`); after the last switch it keeps
+      firing but does nothing;
+    - otherwise one periodic event per switching time, with offset ``opening_time(t_k)`` and
+      a huge finite period (1e9 s).
 
     Initial graph: the model (default) value is ``A(0)``, the graph active at ``t = 0``, so
     switching times ``<= 0`` are folded into it and the graph is right at ``Initialize()``
-    already (a switching time at exactly 0 still has its event, which fires at the first
-    ``AdvanceTo`` and sets the same graph). An initialization event sets ``A(t_0)`` for the
-    context's start time ``t_0``, so simulations that start at ``t_0 != 0`` are right too.
+    already. An initialization event sets ``A(t_0)`` for the context's start time ``t_0``, so
+    simulations that start at ``t_0 != 0`` are right too.
 
     The schedule's matrices are copied and kept read-only.
 
@@ -95,8 +98,9 @@ class SwitchingTopology(LeafSystem):
         )
         self.DeclareInitializationDiscreteUpdateEvent(update=self._Initialize)
 
-        # Events only for t_k >= 0 (Drake's periodic events need offset >= 0).
-        first = int(np.searchsorted(self._times, 0.0, side="left"))
+        # Events only for t_k > 0 (Drake's periodic events need offset >= 0; t_k <= 0 are
+        # folded into the initial graph).
+        first = int(np.searchsorted(self._times, 0.0, side="right"))
         future = self._times[first:]
         self._uses_periodic_event = False
         if future.size and self._period is not None:
@@ -104,18 +108,16 @@ class SwitchingTopology(LeafSystem):
             scale = max(1.0, float(np.abs(future).max()))
             if np.all(np.abs(drake_times - future) <= _PERIODIC_TIME_TOLERANCE * scale):
                 self._uses_periodic_event = True
-                self._first_event = first
+                period, offset = opening_period(float(self._period), float(future[0]))
                 self.DeclarePeriodicDiscreteUpdateEvent(
-                    period_sec=float(self._period),
-                    offset_sec=float(future[0]),
-                    update=self._SwitchPeriodic,
+                    period_sec=period, offset_sec=offset, update=self._Switch
                 )
         if not self._uses_periodic_event:
-            for k in range(first, self._times.size):
+            for t_k in future:
                 self.DeclarePeriodicDiscreteUpdateEvent(
                     period_sec=_NEVER_AGAIN,
-                    offset_sec=float(self._times[k]),
-                    update=lambda context, state, k=k: self._set(state, k + 1),
+                    offset_sec=opening_time(float(t_k)),
+                    update=self._Switch,
                 )
 
     @classmethod
@@ -146,9 +148,13 @@ class SwitchingTopology(LeafSystem):
         """A copy of the current ``(n, n)`` adjacency in this system's ``context``."""
         return self._graphs[self._current_index(context)].copy()
 
+    def GetGraphIndex(self, context) -> int:
+        """The index of the current graph (0: initial, k + 1: from ``switching_times[k]``)."""
+        return self._current_index(context)
+
     def _graph_index_at(self, t: float) -> int:
-        """0 before the first switch, k + 1 on ``[t_k, t_{k+1})`` (right-continuous)."""
-        return int(np.searchsorted(self._times, t, side="right"))
+        """0 before the first switch, k + 1 on ``[t_k, t_{k+1})`` (right-continuous, tolerant)."""
+        return switch_index(self._times, t)
 
     def _current_index(self, context) -> int:
         return int(context.get_discrete_state(self._state_index).GetAtIndex(0))
@@ -162,10 +168,9 @@ class SwitchingTopology(LeafSystem):
     def _Initialize(self, context, discrete_state) -> None:
         self._set(discrete_state, self._graph_index_at(context.get_time()))
 
-    def _SwitchPeriodic(self, context, state) -> None:
-        offset = self._times[self._first_event]
-        k = self._first_event + round(float(context.get_time() - offset) / self._period)
-        if not 0 <= k < self._times.size:
-            return EventStatus.DidNothing()  # past the last switch: the graph stays
-        self._set(state, k + 1)
+    def _Switch(self, context, discrete_state):
+        index = self._graph_index_at(context.get_time())
+        if index == self._current_index(context):
+            return EventStatus.DidNothing()  # past the last switch, or switched already
+        self._set(discrete_state, index)
         return EventStatus.Succeeded()
