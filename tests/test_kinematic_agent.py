@@ -163,8 +163,24 @@ def test_sampled_update_is_se3_exp():
     dut = SampledKinematicAgent(period=0.25, initial_pose=G0)
     context = dut.CreateDefaultContext()
     dut.get_twist_input_port().FixValue(context, xi)
-    updated = dut.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).CopyToVector()
-    np.testing.assert_allclose(updated, layout.pack_poses(G0 @ lie.se3_exp(0.25 * xi)), atol=1e-14)
+    # The update at t = 0 latches the twist; the pose is G0 there.
+    values = dut.EvalUniquePeriodicDiscreteUpdate(context)
+    np.testing.assert_array_equal(values.get_vector(0).CopyToVector(), layout.pack_poses(G0))
+    np.testing.assert_array_equal(values.get_vector(1).CopyToVector(), xi)
+    context.SetDiscreteState(values)
+    # The pose output is the exact flow of the held twist, G[1] = G0 exp(xi h) at t = h.
+    for t in (0.1, 0.25):
+        context.SetTime(t)
+        np.testing.assert_allclose(dut.GetPose(context), G0 @ lie.se3_exp(t * xi), atol=1e-14)
+    xi_next = rng.standard_normal(6)
+    dut.get_twist_input_port().FixValue(context, xi_next)
+    values = dut.EvalUniquePeriodicDiscreteUpdate(context)  # the update at t = h
+    np.testing.assert_allclose(
+        values.get_vector(0).CopyToVector(),
+        layout.pack_poses(G0 @ lie.se3_exp(0.25 * xi)),
+        atol=1e-14,
+    )
+    np.testing.assert_array_equal(values.get_vector(1).CopyToVector(), xi_next)
 
 
 def test_sampled_propagation_in_a_simulation():
@@ -191,9 +207,9 @@ def test_sampled_offset_holds_the_initial_pose():
     np.testing.assert_array_equal(
         agent.GetPose(context), layout.unpack_poses(layout.pack_poses(G0), 1)[0]
     )
-    simulator.AdvanceTo(1.01)
+    simulator.AdvanceTo(1.01)  # the twist latched at t = 1.0 moves it from G0 on
     np.testing.assert_allclose(
-        agent.GetPose(context), G0 @ lie.se3_exp(0.5 * np.ones(6)), atol=1e-14
+        agent.GetPose(context), G0 @ lie.se3_exp(0.01 * np.ones(6)), atol=1e-14
     )
 
 

@@ -219,9 +219,9 @@ def test_sampled_swarm_equals_stacked_sampled_agents():
         agent_simulator = Simulator(agent)
         agent.get_input_port(0).FixValue(agent_simulator.get_mutable_context(), xi[i])
         agent_simulator.AdvanceTo(0.35)
-        np.testing.assert_allclose(G[i], agent.GetPose(agent_simulator.get_context()), atol=1e-14)
-    # Four samples (t = 0, 0.1, 0.2, 0.3) of the exact flow of a constant twist.
-    np.testing.assert_allclose(G, G0 @ lie.se3_exp(4 * h * xi), atol=1e-12)
+        np.testing.assert_array_equal(G[i], agent.GetPose(agent_simulator.get_context()))
+    # Samples at t = 0, 0.1, 0.2, 0.3, then the exact flow of the held twist to 0.35.
+    np.testing.assert_allclose(G, G0 @ lie.se3_exp(0.35 * xi), atol=1e-12)
 
 
 def test_set_and_get_poses_round_trip():

@@ -25,6 +25,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from .. import laws
 from .._checks import check_count, check_poses
 from ..edges import EdgeList
+from ..instants import opening_time, switch_index
 from ..layout import POSE_SIZE, TWIST_SIZE
 from ..sparse_graphs import SparseSchedule
 
@@ -46,8 +47,8 @@ class SparseSwitchingTopology(LeafSystem):
     ``edges`` (abstract, an ``EdgeList``) depends on the discrete state only, so consumers'
     caches are invalidated at switches only. State: the index k of the current graph (0
     before ``t_0``, k + 1 on ``[t_k, t_{k+1})``), set by an initialization event and by one
-    timed event per switching time (Drake handles a timed event before the step that starts
-    at its time; a log sample exactly at ``t_k`` shows the old graph).
+    timed event at the opening of each switching time (``instants.opening_time``, as
+    ``SwitchingTopology``: every reader at ``t_k``, a log sample included, sees the new graph).
 
     Args:
         schedule: a :class:`SparseSchedule`.
@@ -70,11 +71,14 @@ class SparseSwitchingTopology(LeafSystem):
             prerequisites_of_calc={self.discrete_state_ticket(self._state_index)},
         )
         self.DeclareInitializationDiscreteUpdateEvent(update=self._Initialize)
-        for k, t_k in enumerate(self._times):
+        # At the opening of each switching instant, as SwitchingTopology (instants.py).
+        for t_k in self._times[self._times > 0]:
             self.DeclarePeriodicDiscreteUpdateEvent(
                 period_sec=_NEVER_AGAIN,
-                offset_sec=float(t_k),
-                update=lambda context, state, k=k: self._set(state, k + 1),
+                offset_sec=opening_time(float(t_k)),
+                update=lambda context, state: self._set(
+                    state, switch_index(self._times, context.get_time())
+                ),
             )
 
     @property
@@ -93,8 +97,7 @@ class SparseSwitchingTopology(LeafSystem):
         discrete_state.get_mutable_vector(self._state_index).SetAtIndex(0, float(index))
 
     def _Initialize(self, context, discrete_state) -> None:
-        index = int(np.searchsorted(self._times, context.get_time(), side="right"))
-        self._set(discrete_state, index)
+        self._set(discrete_state, switch_index(self._times, context.get_time()))
 
     def _CalcEdges(self, context, value) -> None:
         value.set_value(self._schedule.edge_lists[self._index(context)])
