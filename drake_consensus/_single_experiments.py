@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 from scipy.linalg import expm
 
+from . import analysis
 from ._experiment_support import (
     LAW_LABEL,
     ExperimentReport,
@@ -249,9 +250,12 @@ def run_exponential_rate(output_dir, *, quick=False, workers=1, diagrams_dir=Non
 
     For random complete graphs (weights uniform in [1, 2], self-loops 1) and initial rotations
     in ``B_{0.7}(I)`` (``q < r/2 = pi/4`` for "sin" and axis-angle), measures the asymptotic
-    exponential rate of the max geodesic disagreement (fit where it is in (1e-8, 1e-3)) and
-    compares it with the linearisation at consensus, ``d x/dt = -g'(0) (L kron I) x``, whose
-    disagreement decays at ``g'(0) min Re lambda(L) \\ {0}``, and with the proof's bound:
+    exponential rate by projecting the disagreement on the slowest eigenvectors of Drake's
+    linearization at the consensus point the run reaches (``analysis.measure_mode_rate``: the
+    tangent coordinates about it, on the left eigenvectors, fit where the amplitude is in
+    (1e-10, 1e-4)) and compares it with that linearization (``analysis.linearize_closed_loop``,
+    whose rate must be the closed form ``g'(0) min Re lambda(L) \\ {0}`` of
+    ``d x/dt = -g'(0) (L kron I) x``) and with the proof's bound:
     ``D+ V <= -alpha k V`` for ``V = max |x_kl|^2``, i.e. the disagreement decays at least at
     ``alpha k / 2`` with ``alpha = min a_kl`` and ``k = min g(theta)/theta`` over the angles met.
     """
@@ -286,7 +290,11 @@ def run_exponential_rate(output_dir, *, quick=False, workers=1, diagrams_dir=Non
             result = simulate_quietly(scenario)
             d = result.max_geodesic_disagreement()
             t = result.times
-            measured = measure_decay_rate(t, d, upper=1e-3, lower=1e-8)
+            fitted = measure_decay_rate(t, d, upper=1e-3, lower=1e-8)
+            loop = analysis.build_closed_loop(scenario)
+            center = analysis.consensus_point_of(result.poses[-1], result.formation)
+            lin = analysis.linearize_closed_loop(loop, center)
+            measured, _ = analysis.measure_mode_rate(lin, t, result.poses, upper=1e-4, lower=1e-10)
             real = _laplacian_real_parts(A)
             lam2 = float(real[real > 1e-9][0])
             g0 = float(rep.g_prime(np.array(0.0)))
@@ -304,8 +312,12 @@ def run_exponential_rate(output_dir, *, quick=False, workers=1, diagrams_dir=Non
                     representation=representation,
                     graph=k,
                     measured_rate=measured,
-                    linearisation_rate=linear,
-                    relative_difference=abs(measured - linear) / linear,
+                    linearisation_rate=lin.rate,
+                    linearisation_verdict=lin.verdict,
+                    closed_form_rate=linear,
+                    closed_form_difference=abs(lin.rate - linear) / linear,
+                    relative_difference=abs(measured - lin.rate) / lin.rate,
+                    disagreement_fit_rate=fitted,
                     average_rate=average,
                     bound_rate=bound,
                     alpha=alpha,
@@ -333,8 +345,9 @@ def run_exponential_rate(output_dir, *, quick=False, workers=1, diagrams_dir=Non
             fmt(rec["measured_rate"], 4),
             f">= alpha k / 2 = {fmt(rec['bound_rate'], 3)}",
             note=(
-                f"linearisation g'(0) lambda_2 = {fmt(rec['linearisation_rate'], 4)} "
-                f"(rel. diff. {rec['relative_difference']:.1e}; nonzero Re eig(L) in "
+                f"slowest mode of Drake's linearization, rate {fmt(rec['linearisation_rate'], 4)} "
+                f"(rel. diff. {rec['relative_difference']:.1e}; closed form g'(0) lambda_2 to "
+                f"{rec['closed_form_difference']:.0e}; nonzero Re eig(L) in "
                 f"[{fmt(rec['lambda_2'], 4)}, {fmt(rec['lambda_max'], 4)}]); "
                 "exp(-g'(0) (L kron I) t) from the state at 1e-3 predicts the disagreement to "
                 f"{rec['linear_prediction_error']:.1e} (rel.); average rate from t = 0 "

@@ -65,7 +65,7 @@ from .builders import (
     AddVelocityBus,
 )
 from .layout import pack_adjacency
-from .lie import quaternion_to_rotation, so3_exp, so3_log
+from .lie import quaternion_to_rotation, se3_log, so3_exp, so3_log
 from .scenario import FIXED_GRAPH_KINDS, Realization, Scenario, realize
 from .simulation import simulate
 
@@ -79,10 +79,14 @@ __all__ = [
     "Linearization",
     "build_closed_loop",
     "check_linearizable",
+    "consensus_point_of",
     "consensus_poses",
     "disagreement_spectrum",
     "linearize_closed_loop",
     "linearize_scenario",
+    "measure_mode_rate",
+    "slowest_modes",
+    "tangent_coordinates",
     "verdict_of",
 ]
 
@@ -625,3 +629,69 @@ def linearize_scenario(
         if scenario.level == "dynamic":
             velocities = np.zeros((scenario.num_agents, 6))
     return linearize_closed_loop(loop, poses, velocities)
+
+
+# -- measured rates -----------------------------------------------------------------------------
+
+
+def consensus_point_of(poses, formation=None) -> np.ndarray:
+    """The consensus point next to ``poses (n, 4, 4)``: every agent at agent 0's ``G~_0``.
+
+    ``G_i = G~_0 G_i*`` (``G_i = G_0`` without formation). For the relative laws every consensus
+    point has the same linearization, so this is where a run's asymptotic rate is read.
+    """
+    G = check_pose_stack(poses, "poses")
+    G_t0 = G[0] if formation is None else G[0] @ np.linalg.inv(formation[0])
+    out = np.repeat(G_t0[None], G.shape[0], axis=0)
+    return out if formation is None else out @ formation
+
+
+def tangent_coordinates(poses, center) -> np.ndarray:
+    """``delta (..., 6 n)`` with ``G_i = center_i exp(delta_i^)`` (body frame; rad, m).
+
+    ``poses (..., n, 4, 4)`` (e.g. a time series) and ``center (n, 4, 4)``; ``delta_i =
+    se3_log(center_i^-1 G_i) = [phi_i; rho_i]``, the coordinates of :class:`Linearization`.
+    """
+    G = np.asarray(poses, dtype=float)
+    C = check_pose_stack(center, "center")
+    inverse = np.linalg.inv(C)
+    delta = se3_log(inverse @ G, check=False)
+    return delta.reshape(*delta.shape[:-2], -1)
+
+
+def slowest_modes(lin: Linearization, tolerance: float = 1e-6):
+    """``(values, left)``: the disagreement eigenvalues whose real part is the largest (to
+    ``tolerance max(1, |max Re|)``; a Laplacian eigenvalue of the rotation law is three of them)
+    and their left eigenvectors ``(m, N)`` in tangent coordinates, rows of ``V^-1`` (so that
+    ``left @ delta(t) = exp(values t) left @ delta(0)`` for the linear system, exactly)."""
+    M = lin.disagreement_matrix
+    values, right = np.linalg.eig(M)
+    top = values.real.max()
+    group = values.real >= top - tolerance * max(1.0, abs(top))
+    left = np.linalg.inv(right)[group] @ lin.basis.T
+    return values[group], left
+
+
+def measure_mode_rate(lin: Linearization, times, poses, *, upper=1e-4, lower=1e-10):
+    """The measured asymptotic rate (1/s) of the slowest modes of ``lin`` along a trajectory.
+
+    ``times (m,)``, ``poses (m, n, 4, 4)`` (a simulation near the equilibrium ``lin.poses``): the
+    amplitude ``a(t) = |W delta(t)|``, with ``W`` the left eigenvectors of :func:`slowest_modes`
+    and ``delta`` the :func:`tangent_coordinates` about ``lin.poses``, decays as
+    ``exp(-rate t)`` where the linearization holds; the rate is the least-squares slope of
+    ``-log a`` over the samples with ``lower < a < upper``. Projecting on the slowest modes
+    removes the faster ones, which a fit of the max disagreement mixes in. Returns
+    ``(rate, amplitude)``; ValueError if fewer than 3 samples are in the window.
+    """
+    _, W = slowest_modes(lin)
+    delta = tangent_coordinates(poses, lin.poses)
+    amplitude = np.linalg.norm(delta @ W.T, axis=-1)
+    t = np.asarray(times, dtype=float)
+    window = (amplitude > lower) & (amplitude < upper)
+    if window.sum() < 3:
+        raise ValueError(
+            f"measure_mode_rate: {int(window.sum())} samples with the slowest-mode amplitude in "
+            f"({lower:g}, {upper:g}); expected >= 3 (a longer horizon or a wider window)"
+        )
+    slope = np.polyfit(t[window], np.log(amplitude[window]), 1)[0]
+    return float(-slope), amplitude

@@ -20,8 +20,9 @@ Experiments (``EXPERIMENTS``, in this order):
 - ``fig2``: Fig. 2, laws (11) and (12) with ``y = (R - R^T)^vee`` ("sin").
 - ``counterexample``: Sec. 6.2, law (13) diverges, law (14) converges, on the same data.
 - ``exponential_rate``: Proposition "exponential": law (12) on complete graphs; the measured
-  asymptotic rate of the disagreement against the linearisation ``-g'(0) (L kron I)`` (rate
-  ``g'(0) min Re lambda_2(L)``) and against the proof's bound ``alpha k``.
+  asymptotic rate (the disagreement projected on the slowest eigenvectors of Drake's
+  linearization, :mod:`drake_consensus.analysis`) against that linearization (to 1e-3, whose
+  rate is ``g'(0) min Re lambda_2(L)``) and against the proof's bound ``alpha k``.
 - ``dynamic``: Sec. 7 (Fig. 5): torque laws (18)+(20) and (19)+(20), ``k_i = 3``, "sin".
 
 Success criterion of the campaigns (the paper does not state one): consensus of the ``G~_i``
