@@ -6,7 +6,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Multiplexer
 
-from drake_consensus import layout, lie
+from drake_consensus import instants, layout, lie
 from drake_consensus.systems import KinematicAgent, NoisyPoseSampler
 from drake_consensus.systems.measurement import apply_measurement_noise, measurement_noise
 
@@ -18,11 +18,12 @@ def random_poses(rng, n=N):
 
 
 def sample_once(dut, G, sample=0):
-    """The update of the periodic sample event applied to true poses G."""
+    """The periodic sample event at the instant ``sample`` applied to true poses G."""
     context = dut.CreateDefaultContext()
     dut.get_poses_input_port().FixValue(context, layout.pack_poses(G))
-    context.SetDiscreteState(1, [float(sample)])
+    context.SetTime(sample * dut.period)
     values = dut.EvalUniquePeriodicDiscreteUpdate(context)
+    assert values.get_vector(1).GetAtIndex(0) == sample  # the index of the held sample
     return layout.unpack_poses(values.get_vector(0).CopyToVector(), dut_n(dut)), values
 
 
@@ -45,14 +46,14 @@ def test_default_measurement_is_identity_poses():
     measured = layout.unpack_poses(dut.get_output_port().Eval(context), N)
     np.testing.assert_array_equal(measured, np.broadcast_to(np.eye(4), (N, 4, 4)))
     assert dut.GetSampleCount(context) == 0
+    assert dut.GetSampleIndex(context) == -1
 
 
 def test_plain_sampler_copies_the_poses():
     G = random_poses(np.random.default_rng(0))
     dut = NoisyPoseSampler(num_agents=N, period=0.1, noise="none")
-    measured, values = sample_once(dut, G)
+    measured, _ = sample_once(dut, G, sample=3)
     np.testing.assert_allclose(measured, G, atol=0)
-    assert values.get_vector(1).GetAtIndex(0) == 1.0  # the counter advanced
 
 
 @pytest.mark.parametrize("magnitude", [0.1, 0.7])
@@ -167,17 +168,24 @@ def simulate(*, seed=0, offset=0.0, horizon=1.0, noise="additive"):
 
 def test_held_between_samples_and_sampled_at_the_sample_times():
     t, measured, true, G0, count = simulate(noise="none")
-    assert count == 4  # samples at 0, 0.25, 0.5, 0.75 (1.0 is the end of the last step)
+    assert count == 5  # samples 0, 0.25, 0.5, 0.75 and 1.0 (taken at its opening, before 1.0)
     # From t = 0 on (even the Initialize-time log sample) the controller sees G(0), not zeros.
     np.testing.assert_allclose(measured[0], layout.pack_poses(G0), atol=1e-15)
-    for k, t_k in enumerate([0.0, 0.25, 0.5, 0.75]):
-        inside = (t > t_k) & (t <= t_k + 0.25)  # a sample AT t_k + h shows the old value
-        assert inside.sum() > 1
+    for k, t_k in enumerate([0.25, 0.5, 0.75, 1.0]):
+        # Sample k is taken at the opening t_k (1 - 1e-12): a step ends there, showing the
+        # previous sample (the left limit); every later log sample shows sample k ...
+        opening = instants.opening_time(t_k)
+        at = np.flatnonzero(np.abs(t - opening) <= 1e-13 * t_k)
+        assert at.size >= 1, f"no integrator step ends at the opening of {t_k}"
+        inside = (t > t[at[-1]]) & (t <= instants.opening_time(t_k + 0.25))
+        assert inside.sum() >= 1
         assert np.all(measured[inside] == measured[inside][0]), f"not held after t_{k}"
-        # ... and equals the true bus at t_k (a log sample exists at t_k: the step ended there).
-        at = np.flatnonzero(t == t_k)
-        assert at.size >= 1, f"no integrator step ends at the sample time {t_k}"
+        assert not np.array_equal(measured[inside][0], measured[at[-1]])
+        # ... the true bus at the instant (1e-12 t_k before it: moved by 1e-12 |v| at most).
         np.testing.assert_allclose(measured[inside][0], true[at[-1]], atol=1e-15)
+        if t_k < 1.0:
+            on_time = np.flatnonzero(t == t_k)  # a log at t_k itself sees sample k
+            assert on_time.size == 0 or np.array_equal(measured[on_time[0]], measured[inside][0])
 
 
 def test_reproducible_runs():
@@ -190,13 +198,52 @@ def test_reproducible_runs():
 
 
 def test_initial_measurement_with_offset():
-    t, measured, true, G0, count = simulate(noise="none", offset=0.1, horizon=0.4)
+    t, measured, true, G0, count = simulate(noise="additive", offset=0.1, horizon=0.4)
     assert count == 2  # samples at 0.1 and 0.35
+    before = t < instants.opening_time(0.1)
+    # Before the first sample: the true initial poses, without noise.
     np.testing.assert_allclose(
-        measured[t < 0.1], np.broadcast_to(layout.pack_poses(G0), measured[t < 0.1].shape)
+        measured[before], np.broadcast_to(layout.pack_poses(G0), measured[before].shape)
     )
-    after = (t > 0.1) & (t <= 0.35)
-    np.testing.assert_allclose(measured[after][0], true[np.flatnonzero(t == 0.1)[-1]])
+    after = (t > instants.opening_time(0.1)) & (t <= instants.opening_time(0.35))
+    assert np.abs(measured[after][0] - true[after][0]).max() > 1e-3  # sample 0's noise
+
+
+def test_measurements_at_nominally_equal_instants_are_the_instants_samples():
+    """Log samples at 0.3 and 3 * 0.1 (rounded either side of the sample event) see sample k."""
+    builder = DiagramBuilder()
+    G0 = random_poses(np.random.default_rng(12), 2)
+    mux = builder.AddSystem(Multiplexer([12, 12]))
+    for k in range(2):
+        agent = builder.AddSystem(KinematicAgent(initial_pose=G0[k]))
+        source = builder.AddSystem(ConstantVectorSource(np.full(6, 0.5 * (k + 1))))
+        builder.Connect(source.get_output_port(), agent.get_twist_input_port())
+        builder.Connect(agent.get_pose_output_port(), mux.get_input_port(k))
+    sampler = builder.AddSystem(NoisyPoseSampler(num_agents=2, period=0.15, seed=2))
+    builder.Connect(mux.get_output_port(), sampler.get_poses_input_port())
+    logs = {
+        period: LogVectorOutput(sampler.get_measured_poses_output_port(), builder, period)
+        for period in (0.05, 0.1, 0.3)
+    }
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(3.0)
+    context = simulator.get_context()
+    for period, log in logs.items():
+        data = log.FindLog(context)
+        for t, value in zip(data.sample_times(), data.data().T, strict=True):
+            k = instants.instant_index(t, 0.15)
+            G = layout.unpack_poses(value, 2)
+            # The noise of sample k, on the poses at t_k: which sample the log shows.
+            eta, _ = measurement_noise(
+                seed=2, sample=k, num_agents=2, magnitude=0.1, translation_magnitude=0.0
+            )
+            R = G[:, :3, :3] - lie.hat(eta)
+            np.testing.assert_allclose(
+                np.swapaxes(R, 1, 2) @ R,
+                np.broadcast_to(np.eye(3), (2, 3, 3)),
+                atol=1e-12,
+                err_msg=f"log period {period}, t = {t!r}: not sample {k}",
+            )
 
 
 def test_bad_arguments():

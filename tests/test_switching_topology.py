@@ -1,4 +1,4 @@
-"""SwitchingTopology: exact switching times, semantics at t_k, fixed and periodic modes."""
+"""SwitchingTopology: switching at the instants t_k (their openings), fixed and periodic modes."""
 
 import numpy as np
 import pytest
@@ -6,7 +6,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
-from drake_consensus import graphs, layout, lie
+from drake_consensus import graphs, instants, layout, lie
 from drake_consensus.laws import LawSpec
 from drake_consensus.systems import ConsensusController, KinematicAgent, SwitchingTopology
 
@@ -67,28 +67,36 @@ def expected_graph(schedule, t, side):
 
 
 def check_exact_switching(schedule, recorder, t_log, A_log):
+    """The graph switches at the opening of each switching instant t_k, before every reader."""
     times = schedule.switching_times[schedule.switching_times > 0]
     for t, A in recorder.calls:
-        # Derivative calls at t in (t_{k-1}, t_k] integrate up to t_k with the old graph;
-        # calls after t_k use the new one. At exactly t_k both are legitimate.
-        before = expected_graph(schedule, t - 1e-12, "right").ravel()
-        after = expected_graph(schedule, t + 1e-12, "right").ravel()
-        assert np.array_equal(A, before) or np.array_equal(A, after), f"wrong graph at t = {t!r}"
-        if not np.isclose(t, times, atol=1e-12, rtol=0).any():
+        near = np.abs(t - times) <= 1e-9 * np.maximum(t, times)
+        if near.any():
+            # The tiny step from the opening to t_k: integrated with the new graph; a step
+            # that ends at the opening integrated with the old one up to there.
+            t_k = times[near][0]
+            assert np.array_equal(A, expected_graph(schedule, t_k, "left").ravel()) or (
+                np.array_equal(A, expected_graph(schedule, t_k, "right").ravel())
+            ), f"wrong graph at t = {t!r}"
+        else:
             assert np.array_equal(A, expected_graph(schedule, t, "right").ravel()), t
     for t_k in times:
-        # A step ends exactly at t_k (a per-step log sample there), showing the OLD graph ...
-        at = np.flatnonzero(np.abs(t_log - t_k) <= 1e-12)
-        assert at.size >= 1, f"no step ends at the switching time {t_k!r}"
+        # A step ends at the opening t_k (1 - 1e-12) (a per-step log sample there; Drake's
+        # own rounding of it for the periodic event), showing the OLD graph: the left limit,
+        # before the instant ...
+        at = np.flatnonzero((t_log > t_k * (1 - 1e-11)) & (t_log < t_k * (1 - 1e-13)))
+        assert at.size >= 1, f"no step ends at the opening of the switching time {t_k!r}"
+        opening = t_log[at[0]]
+        assert instants.same_instant(opening, t_k)
         np.testing.assert_array_equal(A_log[at[0]], expected_graph(schedule, t_k, "left").ravel())
-        # ... and the next sample shows the new one.
-        later = np.flatnonzero(t_log > t_k + 1e-12)[0]
-        if t_log[later] < np.min(times[times > t_k], initial=np.inf):
+        # ... and every later sample shows the new one, t_k itself included.
+        later = np.flatnonzero(t_log > opening)[0]
+        if t_log[later] < np.min(times[times > t_k], initial=np.inf) * (1 - 1e-9):
             np.testing.assert_array_equal(
                 A_log[later], expected_graph(schedule, t_k, "right").ravel()
             )
-        # The first derivative evaluation after t_k sees the new graph.
-        first_after = next(A for t, A in recorder.calls if t > t_k + 1e-12)
+        # The first derivative evaluation after the opening sees the new graph.
+        first_after = next(A for t, A in recorder.calls if t > opening)
         if not np.any((times > t_k) & (times < t_k + 0.2)):
             np.testing.assert_array_equal(
                 first_after, expected_graph(schedule, t_k, "right").ravel()
@@ -153,7 +161,8 @@ def test_switching_time_at_zero_and_before_zero():
     schedule = graphs.SwitchingSchedule(graphs_[0], [-1.0, 0.0, 0.5], graphs_[1:])
     _, recorder, t_log, A_log, _ = run(schedule, 1.0)
     np.testing.assert_array_equal(A_log[0], graphs_[2].ravel())  # the t = 0 graph from the start
-    assert all(np.array_equal(A, graphs_[2].ravel()) for t, A in recorder.calls if t < 0.5)
+    opening = instants.opening_time(0.5)
+    assert all(np.array_equal(A, graphs_[2].ravel()) for t, A in recorder.calls if t < opening)
     check_exact_switching(schedule, recorder, t_log, A_log)
 
 
@@ -231,12 +240,13 @@ def test_controllers_see_the_new_graph_after_the_event():
     root = simulator.get_context()
     log = twist_log.FindLog(root)
     t, xi = log.sample_times(), log.data().T
-    assert np.all(xi[t <= 0.5] == 0.0)  # the sample at 0.5 still shows the old graph
-    assert np.all(np.linalg.norm(xi[t > 0.5], axis=1) > 1e-3)
+    opening = instants.opening_time(0.5)
+    assert np.all(xi[t <= opening] == 0.0)  # up to the opening of the instant: the old graph
+    assert np.all(np.linalg.norm(xi[t > opening], axis=1) > 1e-3)
     # The agents did not move before the switch, and did after it.
     poses = pose_log.FindLog(root)
     t, bus = poses.sample_times(), poses.data().T
-    assert np.all(bus[t <= 0.5] == bus[0])
+    assert np.all(bus[t <= opening] == bus[0])
     np.testing.assert_allclose(bus[0], layout.pack_poses(G0), atol=1e-15)
     assert np.abs(bus[-1] - layout.pack_poses(G0)).max() > 1e-2
 
@@ -246,3 +256,42 @@ def test_bad_schedule():
         SwitchingTopology(schedule=np.eye(3))
     with pytest.raises(ValueError, match="self-loop"):
         SwitchingTopology.Fixed(np.zeros((3, 3)))
+
+
+@pytest.mark.parametrize(
+    "switch, log_period", [(3 * 0.1, 0.3), (0.3, 0.1), (0.1 + 2 * 0.1, 0.15), (0.3, 0.15)]
+)
+def test_a_log_at_the_switching_instant_sees_the_new_graph_whatever_the_rounding(
+    switch, log_period
+):
+    """Nominally equal times rounded either way: 0.30000000000000004 and 0.29999999999999998."""
+    stack = distinct_graphs(2, seed=9)
+    schedule = graphs.SwitchingSchedule(stack[0], [switch], stack[1:])
+    builder = DiagramBuilder()
+    topology = builder.AddSystem(SwitchingTopology(schedule=schedule))
+    log = LogVectorOutput(topology.get_adjacency_output_port(), builder, publish_period=log_period)
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(0.6)
+    data = log.FindLog(simulator.get_context())
+    t, A = data.sample_times(), data.data().T
+    at = np.flatnonzero([instants.same_instant(x, 0.3) for x in t])
+    assert at.size == 1
+    np.testing.assert_array_equal(A[at[0]], stack[1].ravel())
+    np.testing.assert_array_equal(A[t < 0.29], np.broadcast_to(stack[0].ravel(), A[t < 0.29].shape))
+
+
+def test_nominally_equal_switching_times_switch_together():
+    """Two agents' switches at 0.3 and 3 * 0.1 (one ulp apart) are one instant."""
+    stack = distinct_graphs(3, seed=10)
+    schedule = graphs.SwitchingSchedule(stack[0], [0.3, 3 * 0.1], stack[1:])
+    builder = DiagramBuilder()
+    topology = builder.AddSystem(SwitchingTopology(schedule=schedule))
+    log = LogVectorOutput(topology.get_adjacency_output_port(), builder)  # per step
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(0.5)
+    data = log.FindLog(simulator.get_context())
+    t, A = data.sample_times(), data.data().T
+    # Never the intermediate graph: from the opening of 0.3 on, the graph after both switches.
+    assert not any(np.array_equal(a, stack[1].ravel()) for a in A)
+    np.testing.assert_array_equal(A[-1], stack[2].ravel())
+    np.testing.assert_array_equal(A[t > instants.opening_time(0.3)][0], stack[2].ravel())
