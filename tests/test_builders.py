@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Multiplexer, PassThrough, VectorLogSink, ZeroOrderHold
+from pydrake.systems.primitives import Multiplexer, PassThrough, VectorLogSink
 
 from drake_consensus import builders
 from drake_consensus.build import BuiltDiagram, build_diagram
@@ -115,14 +115,14 @@ def test_initial_poses_reach_the_pose_bus():
         ("{sampling_period: 0.0}", PassThrough, KinematicAgent, {"poses", "twists"}),
         (
             "{sampling_period: 0.1}",
-            ZeroOrderHold,
+            NoisyPoseSampler,  # noise "none": the project's sample-and-hold, not a ZOH
             KinematicAgent,
             {"poses", "twists", "measured_poses"},
         ),
         ("{sampling_period: 0.1, noise: additive}", NoisyPoseSampler, KinematicAgent, None),
         (
             "{sampling_period: 0.1, exact_sampled_agents: true}",
-            PassThrough,
+            NoisyPoseSampler,
             SampledKinematicAgent,
             None,
         ),
@@ -146,7 +146,8 @@ def test_measurement_variants(measurement, kind, agent, loggers):
 
 
 def test_zoh_and_exact_sampled_agents_agree_at_samples():
-    """Continuous agents behind a ZOH integrate the held twist: the poses of exact propagation."""
+    """Continuous agents behind a sample-and-hold integrate the held twist: the poses of the
+    exact sampled agents, at every log sample."""
     text = (
         "horizon: 2.0\nlog_period: 0.1\nmeasurement: {sampling_period: 0.1}\n"
         "integrator: {accuracy: 1.0e-9}"
@@ -228,7 +229,8 @@ def test_kinematic_add_functions_by_hand_close_the_loop_in_both_forms(sampled_pe
 
 
 def test_sampled_swarm_propagates_exactly_over_one_period():
-    """G_i <- G_i exp(h xi_i^) at every sample t_k = k h (the first one at t = 0)."""
+    """G_i[k] = G_i[k-1] exp(h xi_i^) at every sample t_k = k h (the first one at t = 0), and
+    the exact flow of the held twist in between."""
     n, h = 2, 0.25
     G0 = _random_poses(n, seed=1)
     xi = np.array([[0.3, -0.2, 0.1, 1.0, 0.0, -0.5], [0.0, 0.4, 0.2, 0.0, 0.7, 0.1]])
@@ -239,10 +241,14 @@ def test_sampled_swarm_propagates_exactly_over_one_period():
     plant.GetInputPort("twists").FixValue(plant.GetMyContextFromRoot(context), xi.ravel())
     simulator = Simulator(diagram, context)
     step = se3_exp(xi * h)
+    half = se3_exp(xi * h / 2)
     for k in (1, 2):
-        simulator.AdvanceTo(h * (k - 0.5))  # after the samples at 0, ..., (k - 1) h
+        simulator.AdvanceTo(h * k)  # the sample at k h
         G = plant.GetPoses(plant.GetMyContextFromRoot(simulator.get_context()))
         np.testing.assert_allclose(G, G0 @ np.linalg.matrix_power(step, k), atol=1e-12)
+        simulator.AdvanceTo(h * (k + 0.5))  # half-way to the next one
+        G = plant.GetPoses(plant.GetMyContextFromRoot(simulator.get_context()))
+        np.testing.assert_allclose(G, G0 @ np.linalg.matrix_power(step, k) @ half, atol=1e-12)
 
 
 def _dynamic_by_hand(scenario, realization):
