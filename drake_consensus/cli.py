@@ -46,6 +46,7 @@ import warnings
 from . import analysis, plotting
 from .build import build_diagram
 from .experiments import EXPERIMENTS, QUICK_RUNS, reproduce
+from .guards import NonFiniteError, RunBudgetExceeded
 from .montecarlo import (
     CHUNK_SIZE,
     INTERVAL_METHODS,
@@ -63,6 +64,10 @@ __all__ = ["build_parser", "main"]
 
 class _UsageError(Exception):
     """Bad input from the user: printed without a traceback, exit code 2."""
+
+
+class _RunFailure(Exception):
+    """A simulation stopped by its guard (non-finite state, budget): one line, exit code 1."""
 
 
 def _add_run(subparsers):
@@ -291,9 +296,17 @@ def _run_command(args) -> int:
     output.mkdir(parents=True, exist_ok=True)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        result = simulate(scenario)
+        try:
+            result = simulate(scenario)
+        except (NonFiniteError, RunBudgetExceeded) as error:
+            failure = error
+        else:
+            failure = None
     for w in caught:
-        print(f"warning: {w.message}", file=sys.stderr)
+        if not issubclass(w.category, RuntimeWarning):  # numpy's overflow before a NaN
+            print(f"warning: {w.message}", file=sys.stderr)
+    if failure is not None:
+        raise _RunFailure(str(failure))
     dump_scenario(scenario, output / "scenario.yaml")
     npz = result.save(output / "result.npz")
     written = [npz, output / "scenario.yaml"]
@@ -489,6 +502,9 @@ def main(argv=None) -> int:
     except _UsageError as error:
         print(f"drake-consensus {args.command}: error: {error}", file=sys.stderr)
         return 2
+    except _RunFailure as error:
+        print(f"drake-consensus {args.command}: error: {error}", file=sys.stderr)
+        return 1
     return 0 if code is None else int(code)
 
 

@@ -19,6 +19,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from ._checks import check_positive
 from .build import BuiltDiagram, build_diagram
+from .guards import RunGuard, check_work
 from .instants import INSTANT_TOLERANCE
 from .layout import POSE_SIZE, TWIST_SIZE, unpack_poses
 from .results import SimulationResult
@@ -79,6 +80,8 @@ def simulate(scenario_or_built, *, horizon: float | None = None) -> SimulationRe
             raise ValueError("horizon: required for a BuiltDiagram without a scenario")
         horizon = scenario.horizon
     horizon = check_positive(horizon, "horizon")
+    if scenario is not None and horizon != scenario.horizon:
+        check_work(scenario, horizon=horizon)
     if built is None:
         built = build_diagram(scenario)
     if "poses" not in built.loggers:
@@ -89,9 +92,12 @@ def simulate(scenario_or_built, *, horizon: float | None = None) -> SimulationRe
     context = simulator.get_mutable_context()
     if built.set_initial_state is not None:
         built.set_initial_state(context)
+    # The wall-clock/step budget and the finite-state check of every run (guards.RunGuard).
+    n_agents = built.realization.num_agents if built.realization is not None else 0
+    guard = RunGuard(built.diagram, num_agents=n_agents).install(simulator)
     simulator.Initialize()
     end_time = horizon * (1.0 + HORIZON_SLACK)
-    simulator.AdvanceTo(end_time)
+    guard.advance(simulator, end_time)
     wall_time = time.perf_counter() - start
 
     realization = built.realization

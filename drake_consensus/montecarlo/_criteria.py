@@ -10,8 +10,18 @@ import numpy as np
 
 from .._checks import check_positive
 
-FAILURE_CLASSES = ("stalled_antipodal", "stalled", "slow", "diverged", "other", "error")
-"""Where non-converging runs end up; see :func:`classify_run` (``"error"``: the run raised)."""
+FAILURE_CLASSES = (
+    "stalled_antipodal",
+    "stalled",
+    "slow",
+    "diverged",
+    "timeout",
+    "other",
+    "error",
+)
+"""Where non-converging runs end up; see :func:`classify_run` (``"error"``: the run raised;
+``"timeout"``: it exceeded its wall-clock or step budget, ``guards.RunBudgetExceeded``;
+a run stopped by ``guards.NonFiniteError`` is ``"diverged"``)."""
 
 
 @dataclasses.dataclass(frozen=True)

@@ -24,6 +24,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
 from ..edges import EdgeList
+from ..guards import RunGuard
 from ..scenario import realize
 from ..stopping import STOPPING_LAWS, StopRule, max_off_diagonal_degree
 from ..systems.ensemble import KinematicEnsemble
@@ -168,6 +169,7 @@ def simulate_ensemble(
     simulator = Simulator(ensemble)
     ApplySimulatorConfig(first.integrator.to_simulator_config(), simulator)
     context = simulator.get_mutable_context()
+    monitor = None
     if stop_rule is not None:
 
         def monitor(root_context):
@@ -175,10 +177,16 @@ def simulate_ensemble(
                 return EventStatus.ReachedTermination(ensemble, "every run is decided")
             return EventStatus.Succeeded()
 
-        simulator.set_monitor(monitor)
+    # The wall-clock/step budget of the block (R runs: R times a run's wall time); a run that
+    # diverges is classified from its trace, so no finite check stops the whole block.
+    n_total = len(scenarios) * first.num_agents
+    guard = RunGuard(
+        ensemble, num_agents=n_total, runs=len(scenarios), check_finite=False, inner=monitor
+    )
+    guard.install(simulator)
     simulator.Initialize()
     end_time = first.horizon * (1.0 + HORIZON_SLACK) + HORIZON_SLACK
-    simulator.AdvanceTo(end_time)
+    guard.advance(simulator, end_time)
 
     times, rotation, translation = ensemble.log(context)
     keep = times <= end_time

@@ -28,6 +28,7 @@ from typing import Any
 from tqdm import tqdm
 
 from .._checks import check_choice, check_count
+from ..guards import NonFiniteError, RunBudgetExceeded
 from ..provenance import versions
 from ._criteria import DisagreementTrace, RunRecord, SuccessCriterion, trace_from_result
 from ._dask import dispatch_dask, is_client
@@ -72,7 +73,11 @@ def _execute(context: _RunContext, run_index: int) -> RunRecord:
             warnings.simplefilter("always", UserWarning)
             trace = trace_from_result(context.run_function(scenario))
     except Exception as error:
-        if context.on_error == "raise":
+        # A run stopped by its guard is an outcome, not an error: "timeout" or "diverged".
+        failure_class = {RunBudgetExceeded: "timeout", NonFiniteError: "diverged"}.get(
+            type(error), "error"
+        )
+        if context.on_error == "raise" and failure_class == "error":
             error.add_note(
                 f"raised in Monte Carlo run {run_index} (seed {seed}); finished runs are kept in "
                 "the store; replay it with replay_run, or pass on_error='record'"
@@ -82,7 +87,7 @@ def _execute(context: _RunContext, run_index: int) -> RunRecord:
             run_index=run_index,
             seed=seed,
             success=False,
-            failure_class="error",
+            failure_class=failure_class,
             convergence_time=None,
             final_time=None,
             initial_rotation_disagreement=None,
@@ -133,7 +138,7 @@ def _execute_chunk(context: _RunContext, chunk) -> list[RunRecord]:
     try:
         runs = simulate_ensemble(scenarios, stop_rule=stop_rule, quiet_warnings=quiet)
     except Exception as error:
-        if context.on_error == "raise":
+        if context.on_error == "raise" and not isinstance(error, RunBudgetExceeded):
             error.add_note(
                 f"raised in the ensemble of Monte Carlo runs {run_indices[0]}..{run_indices[-1]}; "
                 "finished runs are kept in the store; pass path='single' to run them one by one"

@@ -27,6 +27,7 @@ from .._checks import (
     check_weights,
 )
 from ..dynamic_laws import check_inertia, check_masses
+from ..guards import check_work
 from ..layout import TWIST_SIZE
 from ..systems.multibody_agents import check_physical_inertia
 from ._kinds import (
@@ -44,6 +45,12 @@ from ._kinds import (
     TRANSLATION_KINDS,
     VELOCITY_KINDS,
 )
+
+UNSUPPORTED_SCHEMES = {
+    "cenic": "needs a MultibodyPlant subsystem named 'plant' at the diagram's top level, which "
+    "no scenario diagram has (Drake's CenicIntegrator)",
+}
+"""Schemes of ``GetIntegrationSchemes()`` that Drake rejects for every scenario diagram."""
 
 
 def validate_scenario(s) -> None:
@@ -74,6 +81,7 @@ def validate_scenario(s) -> None:
     validate_integrator(s.integrator)
     if s.level == "dynamic":
         validate_dynamic(s.dynamic, num_agents=n)
+    check_work(s)  # the work budget (drake_consensus.guards), once every number is valid
 
 
 # -- blocks -------------------------------------------------------------------------------------
@@ -81,7 +89,13 @@ def validate_scenario(s) -> None:
 
 def validate_integrator(integrator, path: str = "integrator") -> None:
     """``scheme`` one of Drake's integration schemes, ``accuracy`` and ``max_step`` positive."""
-    check_choice(integrator.scheme, GetIntegrationSchemes(), f"{path}.scheme")
+    schemes = [name for name in GetIntegrationSchemes() if name not in UNSUPPORTED_SCHEMES]
+    if integrator.scheme in UNSUPPORTED_SCHEMES:
+        raise ValueError(
+            f"{path}.scheme: {integrator.scheme!r} {UNSUPPORTED_SCHEMES[integrator.scheme]}; "
+            f"use one of {schemes}"
+        )
+    check_choice(integrator.scheme, schemes, f"{path}.scheme")
     check_positive(integrator.accuracy, f"{path}.accuracy")
     check_positive(integrator.max_step, f"{path}.max_step")
 

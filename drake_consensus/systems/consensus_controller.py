@@ -21,6 +21,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from .. import laws
 from .._checks import check_count, check_instance, check_weights
 from ..edges import EdgeList
+from ..guards import check_finite_output, system_label
 from ..layout import POSE_SIZE, TWIST_SIZE, unpack_adjacency
 from ..scalars import value_array
 from .scalar_types import SCALAR_TYPES
@@ -132,6 +133,21 @@ def KinematicLawController_(T):
                 self._poses_port.Eval(context),
                 self._edge_list.Eval(context),
                 self._G_star,
+            )
+
+        def _CheckFinite(self, context, twists, agents=None) -> None:
+            """Raise ``guards.NonFiniteError`` naming the block, the agent, the time and the
+            non-finite input pose when the float ``twists`` have a non-finite entry."""
+            if T is not float:  # AutoDiffXd (Linearize): the values are the float system's
+                return
+            check_finite_output(
+                twists,
+                block=system_label(self),
+                time_s=float(context.get_time()),
+                inputs=lambda: value_array(self._poses_port.Eval(context)).reshape(
+                    self._n, POSE_SIZE
+                ),
+                agents=agents,
             )
 
     return Impl
@@ -247,7 +263,9 @@ def ConsensusController_(T):
                 output.SetFromVector(np.zeros(TWIST_SIZE))
                 return
             # The bus is read in place; the law touches only agent i and its senders, O(deg_i).
-            output.SetFromVector(self._EvalTwists(context)[self._i])
+            twist = self._EvalTwists(context)[self._i]
+            self._CheckFinite(context, twist, agents=[self._i])
+            output.SetFromVector(twist)
 
     return Impl
 

@@ -354,7 +354,9 @@ def SwarmConsensusController_(T):
 
         def _CalcTwists(self, context, output) -> None:
             # The pose bus is read in place (laws.evaluate_law_packed), no (n, 4, 4) unpacking.
-            output.SetFromVector(self._EvalTwists(context).ravel())
+            twists = self._EvalTwists(context)
+            self._CheckFinite(context, twists)
+            output.SetFromVector(twists.ravel())
 
     return Impl
 
