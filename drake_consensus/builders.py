@@ -449,7 +449,9 @@ def AddWrenchBus(*, builder, controllers, name: str = "wrench_bus"):
 def AddSwitchingTopology(*, builder, schedule, name: str = "topology"):
     """Add a :class:`SwitchingTopology` for ``schedule`` (a ``graphs.SwitchingSchedule``).
 
-    Returns it; its output ``adjacency`` (n * n) switches exactly at the schedule's times.
+    Returns it; its output ``adjacency`` (n * n) switches at the schedule's times (at the
+    opening of each instant, so every reader at ``t_k`` sees ``A(t_k)``; docs/conventions.md,
+    "Simultaneous events").
     """
     return _add(builder, SwitchingTopology(schedule=schedule), name)
 
@@ -733,7 +735,10 @@ def AddLoggers(*, builder, log_period: float, **ports) -> dict:
     ``{"poses": sink, "twists": sink}``; ports given as None are skipped. Samples are taken at
     ``k * log_period`` (s) only (trigger ``kPeriodic``: Drake's periodic events fire at
     ``offset + k * period``, see the ``VectorLogSink`` and ``LeafSystem`` periodic-event
-    documentation), so simulate to slightly past the horizon to get the last one.
+    documentation), so simulate to slightly past the horizon to get the last one. A sample at an
+    instant of a switch or a measurement sample shows the values in force from that instant on
+    (the right limit: those blocks update at the instant's opening, docs/conventions.md,
+    "Simultaneous events").
     """
     _check_builder(builder)
     period = check_positive(log_period, "log_period")

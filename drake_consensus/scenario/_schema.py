@@ -125,12 +125,13 @@ class Measurement:
     noise: str = "none"
     """none | additive (random skew-symmetric matrices added to R) | on_manifold (R exp(w^))."""
     magnitude: float = 0.1
-    """Norm of the rotation noise (Frobenius norm of the skew matrix, or |w| [rad])."""
+    """|eta| [rad] of the rotation noise: the spectral norm of the skew matrix hat(eta) added to R
+    (its Frobenius norm is sqrt(2) |eta|), or the angle of exp(hat(eta)) for on_manifold."""
     translation_magnitude: float = 0.0
     """Norm [m] of the translation noise."""
     exact_sampled_agents: bool = False
-    """Sampled, noise-free: use SampledKinematicAgent (exact G <- G exp(xi h)) instead of
-    continuous agents behind a ZeroOrderHold."""
+    """Sampled: use SampledKinematicAgent (the twist of each sample held, exact
+    G(t) = G_k exp(xi_k (t - t_k))) instead of continuous agents behind the sample-and-hold."""
 
 
 @dataclasses.dataclass
