@@ -45,6 +45,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder, InputPortSelection, OutputPortSelection
 from pydrake.systems.primitives import (
     ConstantVectorSource,
@@ -64,12 +65,15 @@ from .builders import (
     AddTorqueForceControllers,
     AddVelocityBus,
 )
+from .edges import EdgeList
 from .layout import pack_adjacency
 from .lie import quaternion_to_rotation, se3_log, so3_exp, so3_log
 from .scenario import FIXED_GRAPH_KINDS, Realization, Scenario, realize
 from .simulation import simulate
+from .systems import KinematicEnsemble
 
 __all__ = [
+    "EQUILIBRIUM_CLASSES",
     "EQUILIBRIUM_TOLERANCE",
     "KERNEL_TOLERANCE",
     "LINEARIZATION_POINTS",
@@ -79,9 +83,11 @@ __all__ = [
     "Linearization",
     "build_closed_loop",
     "check_linearizable",
+    "classify_end_states",
     "consensus_point_of",
     "consensus_poses",
     "disagreement_spectrum",
+    "end_states",
     "linearize_closed_loop",
     "linearize_scenario",
     "measure_mode_rate",
@@ -695,3 +701,67 @@ def measure_mode_rate(lin: Linearization, times, poses, *, upper=1e-4, lower=1e-
         )
     slope = np.polyfit(t[window], np.log(amplitude[window]), 1)[0]
     return float(-slope), amplitude
+
+
+# -- where stalled runs rest --------------------------------------------------------------------
+
+EQUILIBRIUM_CLASSES = ("stable", "saddle")
+"""How :func:`classify_end_states` labels the end state of a run that did not reach consensus:
+``"stable"`` (no eigenvalue of the linearization with a positive real part beyond the verdict's
+tolerance: the run rests at a stable, or marginally stable, non-consensus equilibrium) or
+``"saddle"`` (an unstable direction: a longer horizon, or any perturbation, would leave it)."""
+
+
+def end_states(scenario: Scenario, seeds) -> np.ndarray:
+    """The poses ``(R, n, 4, 4)`` at the horizon of the runs of ``scenario`` with ``seeds``.
+
+    The runs (``scenario`` with its seed replaced; kinematic level, fixed graphs) are integrated
+    together as one :class:`~drake_consensus.systems.KinematicEnsemble` with the scenario's
+    integrator (every run meets its own error test, docs/early_stop.md), no early stop.
+    """
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        return np.zeros((0, scenario.num_agents, 4, 4))
+    realizations = [realize(dataclasses.replace(scenario, seed=s), warn=False) for s in seeds]
+    formation = None
+    if realizations[0].formation is not None:
+        formation = np.stack([r.formation for r in realizations])
+    ensemble = KinematicEnsemble(
+        law=scenario.law,
+        initial_poses=np.stack([r.initial_poses for r in realizations]),
+        edge_lists=[EdgeList.from_adjacency(r.initial_adjacency) for r in realizations],
+        formation=formation,
+        horizon=scenario.horizon,
+        log_period=scenario.horizon,
+    )
+    simulator = Simulator(ensemble)
+    ApplySimulatorConfig(scenario.integrator.to_simulator_config(), simulator)
+    simulator.AdvanceTo(scenario.horizon)
+    return ensemble.GetPoses(simulator.get_context())
+
+
+def classify_end_states(scenario: Scenario, seeds, poses=None) -> list[dict]:
+    """Linearize the closed loop at the end state of each run (``seeds``) and classify it.
+
+    ``poses (R, n, 4, 4)``: the end states if known, else :func:`end_states`. Returns one dict
+    per run: ``seed``, ``equilibrium`` (:data:`EQUILIBRIUM_CLASSES`), ``verdict``,
+    ``max_real_part`` (1/s, of the disagreement spectrum) and ``residual`` (``max |f0|``: how
+    close the end state is to an equilibrium).
+    """
+    seeds = [int(s) for s in seeds]
+    poses = end_states(scenario, seeds) if poses is None else np.asarray(poses, dtype=float)
+    out = []
+    for seed, G in zip(seeds, poses, strict=True):
+        run = dataclasses.replace(scenario, seed=seed)
+        lin = linearize_closed_loop(build_closed_loop(run, realize(run, warn=False)), G)
+        max_re = -lin.rate
+        out.append(
+            dict(
+                seed=seed,
+                equilibrium="saddle" if lin.verdict == "unstable" else "stable",
+                verdict=lin.verdict,
+                max_real_part=max_re,
+                residual=float(np.abs(lin.f0).max()),
+            )
+        )
+    return out

@@ -62,6 +62,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from . import analysis
 from ._checks import check_count
 from ._experiment_support import (
     LAW_LABEL,
@@ -215,6 +216,29 @@ def _campaign(
 # --------------------------------------------------------------------------------------------
 # Monte Carlo (Sec. 5.1)
 
+STALLED_CLASSES = ("stalled_antipodal", "stalled", "slow", "other")
+"""Failure classes of runs that end near an equilibrium, classified by linearization."""
+
+
+def _classify_stalled(scenario, summary, path: Path) -> dict:
+    """Linearize at the end state of every stalled run (``analysis.classify_end_states``).
+
+    Writes the per-run results to ``path`` (JSON) and returns the counts: ``stalled_runs``,
+    ``stable_equilibria`` (no unstable direction; ``marginal_equilibria`` of them have zero
+    eigenvalues, neutral along a set of equilibria) and ``saddles`` (an unstable direction).
+    """
+    seeds = [
+        r.seed for r in summary.records if not r.success and r.failure_class in STALLED_CLASSES
+    ]
+    results = analysis.classify_end_states(scenario, seeds)
+    path.write_text(json.dumps(results, indent=2, default=json_default) + "\n")
+    return dict(
+        stalled_runs=len(results),
+        stable_equilibria=sum(r["equilibrium"] == "stable" for r in results),
+        marginal_equilibria=sum(r["verdict"] == "marginal" for r in results),
+        saddles=sum(r["equilibrium"] == "saddle" for r in results),
+    )
+
 
 def _run_montecarlo(kind: str, output_dir, quick, workers, diagrams_dir, runs, progress):
     folder = Path(output_dir) / f"montecarlo_{kind}"
@@ -246,11 +270,19 @@ def _run_montecarlo(kind: str, output_dir, quick, workers, diagrams_dir, runs, p
             for h in SENSITIVITY_HORIZONS
             if times.size and h <= times[-1] + 1e-9
         }
+        equilibria = _classify_stalled(scenario, summary, folder / f"{key}_equilibria.json")
         note = (
             f"at t = {MONTE_CARLO_EARLY_HORIZON:g} s: {early}/{len(indices)}; "
             f"criterion: disagreements < {criterion.rotation_tolerance:g} rad and "
             f"{criterion.translation_tolerance:g} m at t = {scenario.horizon:g} s"
         )
+        if equilibria["stalled_runs"]:
+            note += (
+                f"; linearized at the end states of the {equilibria['stalled_runs']} stalled "
+                f"runs: {equilibria['stable_equilibria']} stable non-consensus equilibria "
+                f"({equilibria['marginal_equilibria']} marginal: zero eigenvalues along a set "
+                f"of equilibria), {equilibria['saddles']} saddles"
+            )
         add_campaign_row(
             report, f"{LAW_LABEL[law]}: runs reaching consensus", summary, PAPER[key], note
         )
@@ -258,7 +290,9 @@ def _run_montecarlo(kind: str, output_dir, quick, workers, diagrams_dir, runs, p
         report.rows[-1]["values"]["early_horizon"] = MONTE_CARLO_EARLY_HORIZON
         report.rows[-1]["values"]["successes_by_horizon"] = by_horizon
         report.rows[-1]["values"]["traced_runs"] = len(indices)
+        report.rows[-1]["values"]["stalled_equilibria"] = equilibria
         report.files += [folder / f"{key}.jsonl", folder / f"{key}_summary.json"]
+        report.files.append(folder / f"{key}_equilibria.json")
         if len(indices):
             report.files.append(folder / f"{key}_traces.npz")
         report.files.append(summary.plot(folder / f"{key}_histograms.png"))

@@ -14,6 +14,7 @@ from pydrake.systems.primitives import FirstOrderTaylorApproximation
 from drake_consensus import analysis, graphs, laws, lie
 from drake_consensus.build import build_diagram
 from drake_consensus.edges import EdgeList
+from drake_consensus.montecarlo import derive_seed
 from drake_consensus.representations import REPRESENTATIONS
 from drake_consensus.scenario import ScenarioWarning, load_scenario, realize
 from drake_consensus.systems.kinematic_agent import (
@@ -410,3 +411,29 @@ def test_cli_linearize_json_and_switching_error_in_a_subprocess():
     )
     assert bad.returncode == 2, (bad.returncode, bad.stderr)
     assert "(SampledKinematicAgent) has discrete state" in bad.stderr
+
+
+def test_stalled_law_9_run_rests_at_a_stable_non_consensus_equilibrium():
+    """Run 1 of the Haar campaign of law (9) stalls: its end state is an equilibrium (f0 ~ 0)
+    with no unstable direction, and zero eigenvalues along the set of equilibria it lies on."""
+    scenario = load_scenario("diagrams/montecarlo_haar_first_absolute.yaml")
+    seed = derive_seed(scenario.seed, 1)
+    poses = analysis.end_states(scenario, [seed])
+    R = poses[0, :, :3, :3]
+    assert max(lie.so3_angle(R[0].T @ Rj) for Rj in R) > 1.0, "run 1 should not converge"
+    (result,) = analysis.classify_end_states(scenario, [seed], poses)
+    assert result["seed"] == seed
+    assert result["residual"] < 1e-4  # near an equilibrium, to the integrator accuracy
+    assert result["equilibrium"] == "stable"
+    assert result["verdict"] == "marginal"
+    assert abs(result["max_real_part"]) < 1e-6
+
+
+def test_consensus_of_law_9_beyond_pi_over_2_is_classified_a_saddle():
+    scenario = load_scenario("diagrams/montecarlo_haar_first_absolute.yaml")
+    realization = realize(scenario, warn=False)
+    poses = analysis.consensus_poses(realization, 2.5)
+    (result,) = analysis.classify_end_states(scenario, [scenario.seed], poses[None])
+    assert result["equilibrium"] == "saddle" and result["verdict"] == "unstable"
+    assert result["max_real_part"] > 1.0
+    assert result["residual"] < 1e-12

@@ -162,6 +162,10 @@ def test_montecarlo_tiny_campaign_table_and_resume(tmp_path):
         assert values["paper_successes"] == 1000 and values["runs"] == 3
         assert 0.0 <= values["clopper_pearson"][0] <= values["clopper_pearson"][1] <= 1.0
         assert values["successes_early_horizon"] <= values["successes"]
+        # every stalled run's end state is linearized and counted (none stall from the ball)
+        equilibria = values["stalled_equilibria"]
+        assert equilibria["stable_equilibria"] + equilibria["saddles"] == equilibria["stalled_runs"]
+        assert (folder / f"montecarlo_ball_{law}_equilibria.json").is_file()
         traces = np.load(folder / f"montecarlo_ball_{law}_traces.npz")
         assert traces["rotation"].shape[0] == 3
         assert traces["times"][-1] == pytest.approx(experiments.MONTE_CARLO_HORIZON)
