@@ -25,6 +25,7 @@ from ._experiment_support import (
 from .graphs import laplacian
 from .lie import so3_log
 from .plotting import (
+    plot_angle_sweep,
     plot_counterexample,
     plot_dynamic_consensus,
     plot_exponential_rate,
@@ -33,7 +34,7 @@ from .plotting import (
     save_figure,
 )
 from .representations import get_representation
-from .scenario import load_scenario
+from .scenario import load_scenario, realize
 
 
 def measure_decay_rate(times, values, upper: float = 1e-2, lower: float = 1e-7) -> float:
@@ -397,4 +398,119 @@ def run_dynamic(output_dir, *, quick=False, workers=1, diagrams_dir=None):
         results, titles, suptitle="Dynamic level: rotations (left) and translations (right)"
     )
     report.files.insert(0, save_figure(figure, folder / "dynamic.png"))
+    return report
+
+
+# --------------------------------------------------------------------------------------------
+# Linearization of law (9) at its consensus points (not in the paper; docs/paper_notes.md)
+
+_LAW9_SCENARIO = """
+name: linearization_law_9
+description: "law (9) linearized at consensus points of common rotation angle theta"
+num_agents: 5
+seed: 1
+form: swarm
+horizon: 1.0
+initial: {rotations: ball, max_angle: 1.0, translations: unit_cube}
+law: {kind: first_absolute}
+graph: {kind: fixed}
+"""
+
+
+def _undirected_cycle(n: int) -> np.ndarray:
+    return np.eye(n) + np.roll(np.eye(n), 1, axis=1) + np.roll(np.eye(n), -1, axis=1)
+
+
+def run_linearization(output_dir, *, quick=False, workers=1, diagrams_dir=None):
+    """Law (9) linearized with Drake at consensus points of common rotation angle theta.
+
+    On the undirected 5-cycle, the complete graph and Fig. 1's random graph (its
+    ``diagrams/fig1_first_absolute.yaml`` draw, without formation): the largest real part of the
+    disagreement spectrum (:func:`drake_consensus.analysis.consensus_angle_sweep`) against
+    theta, and its zero crossing (bisection): consensus points outside ``B_{pi/2}(I)`` are
+    unstable (the linearization of ``(R - R^T)^vee`` at ``R_c`` is ``tr(R_c) I - R_c^T``, whose
+    eigenvalue on the axis is ``2 cos theta``). Quick mode: 31 angles instead of 121.
+    """
+    del workers
+    folder = Path(output_dir) / "linearization"
+    report = ExperimentReport(
+        "linearization", "law (9) linearized at consensus: stability against the angle theta"
+    )
+    n = 5
+    graphs_ = {
+        "undirected cycle": _undirected_cycle(n),
+        "complete graph": np.ones((n, n)),
+    }
+    angles = np.linspace(0.0, np.pi - 1e-3, 31 if quick else 121)
+    curves, records = {}, []
+    scenarios = {
+        label: load_scenario(_LAW9_SCENARIO, {"graph.adjacency": A, "name": f"law9_{k}"})
+        for k, (label, A) in enumerate(graphs_.items())
+    }
+    fig1 = load_experiment_scenario("fig1_first_absolute", diagrams_dir=diagrams_dir)
+    fig1.formation.kind = "none"
+    scenarios["Fig. 1's random graph"] = fig1
+    for label, scenario in scenarios.items():
+        realization = realize(scenario, warn=False)
+        loop = analysis.build_closed_loop(scenario, realization)
+
+        def sweep(thetas, scenario=scenario, realization=realization, loop=loop):
+            return analysis.consensus_angle_sweep(
+                scenario, thetas, realization=realization, loop=loop
+            )
+
+        values = sweep(angles)
+        curves[label] = values
+        sign = np.sign(values)
+        k = int(np.flatnonzero(sign[1:] > sign[:-1])[0]) if np.any(sign[1:] > sign[:-1]) else -1
+        crossing = math.nan
+        if k >= 0:
+            lo, hi = float(angles[k]), float(angles[k + 1])
+            while hi - lo > 1e-10:  # bisection on the sign of max Re lambda
+                mid = 0.5 * (lo + hi)
+                if sweep([mid])[0] > 0:
+                    hi = mid
+                else:
+                    lo = mid
+            crossing = 0.5 * (lo + hi)
+        record = dict(
+            graph=label,
+            zero_crossing=crossing,
+            max_real_part_at={
+                f"{a:g}": float(v)
+                for a, v in zip(
+                    (0.5, 1.7, 2.5),
+                    sweep([0.5, 1.7, 2.5]),
+                    strict=True,
+                )
+            },
+        )
+        records.append(record)
+        report.add_row(
+            f"law (9), {label}: consensus angle where max Re lambda crosses 0 (rad)",
+            fmt(crossing, 7),
+            "(not in the paper)",
+            note=(
+                "Drake's linearization at consensus; max Re lambda at theta = 0.5, 1.7, 2.5: "
+                + ", ".join(f"{v:.3g}" for v in record["max_real_part_at"].values())
+                + "; unstable beyond pi/2 = 1.5707963"
+            ),
+            **record,
+        )
+    figure = plot_angle_sweep(
+        angles,
+        curves,
+        title="law (9) at consensus: largest real part of the disagreement spectrum",
+        critical=np.pi / 2,
+    )
+    report.files.insert(0, save_figure(figure, folder / "law9_angle_sweep.png"))
+    report.details["cases"] = records
+    (folder / "law9_angle_sweep.json").write_text(
+        json.dumps(
+            dict(angles=angles.tolist(), curves={k: v.tolist() for k, v in curves.items()}),
+            indent=2,
+        )
+        + "\n"
+    )
+    report.files.append(folder / "law9_angle_sweep.json")
     return report

@@ -84,6 +84,7 @@ __all__ = [
     "build_closed_loop",
     "check_linearizable",
     "classify_end_states",
+    "consensus_angle_sweep",
     "consensus_point_of",
     "consensus_poses",
     "disagreement_spectrum",
@@ -765,3 +766,24 @@ def classify_end_states(scenario: Scenario, seeds, poses=None) -> list[dict]:
             )
         )
     return out
+
+
+# -- sweeps -------------------------------------------------------------------------------------
+
+
+def consensus_angle_sweep(
+    scenario: Scenario, angles, *, realization=None, loop: ClosedLoop | None = None
+) -> np.ndarray:
+    """``max Re lambda`` (1/s) of the disagreement spectrum at the consensus points of
+    ``scenario`` whose common rotation has each angle of ``angles`` (rad; :func:`consensus_poses`:
+    about the axis of agent 0's initial ``R~_0``). The closed loop is built once (or ``loop``,
+    :func:`build_closed_loop` of the scenario and ``realization``, is reused)."""
+    if realization is None:
+        realization = realize(scenario, warn=False)
+    if loop is None:
+        loop = build_closed_loop(scenario, realization)
+    out = []
+    for angle in np.asarray(angles, dtype=float).ravel():
+        lin = linearize_closed_loop(loop, consensus_poses(realization, float(angle)))
+        out.append(-lin.rate)
+    return np.array(out)

@@ -24,6 +24,8 @@ Experiments (``EXPERIMENTS``, in this order):
   linearization, :mod:`drake_consensus.analysis`) against that linearization (to 1e-3, whose
   rate is ``g'(0) min Re lambda_2(L)``) and against the proof's bound ``alpha k``.
 - ``dynamic``: Sec. 7 (Fig. 5): torque laws (18)+(20) and (19)+(20), ``k_i = 3``, "sin".
+- ``linearization`` (not in the paper): law (9) linearized with Drake at consensus points of
+  common rotation angle theta (:mod:`drake_consensus.analysis`); unstable beyond pi/2.
 
 Success criterion of the campaigns (the paper does not state one): consensus of the ``G~_i``
 at the horizon, max geodesic disagreement ``max_ij d(R~_i, R~_j) < 1e-3`` rad and translation
@@ -84,6 +86,7 @@ from ._single_experiments import (
     run_exponential_rate,
     run_fig1,
     run_fig2,
+    run_linearization,
 )
 from .montecarlo import DisagreementTrace, SuccessCriterion
 from .plotting import plot_campaign_evolution, plot_sampled, save_figure
@@ -107,6 +110,7 @@ __all__ = [
     "run_exponential_rate",
     "run_fig1",
     "run_fig2",
+    "run_linearization",
     "run_montecarlo_ball",
     "run_montecarlo_haar",
     "run_sampled_noisy_switching",
@@ -394,6 +398,7 @@ EXPERIMENTS: dict[str, Callable[..., ExperimentReport]] = {
     "counterexample": run_counterexample,
     "exponential_rate": run_exponential_rate,
     "dynamic": run_dynamic,
+    "linearization": run_linearization,
 }
 """The experiments by name, in the order :func:`reproduce` runs them."""
 

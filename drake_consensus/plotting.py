@@ -16,6 +16,9 @@
   quantiles of their disagreement;
 - :func:`plot_counterexample`: the translation disagreement of Sec. 6.2's laws (13), (14);
 - :func:`plot_exponential_rate`: disagreements on a log scale against ``exp(-rate t)``;
+- :func:`plot_spectrum`, :func:`plot_angle_sweep`: a linearization's disagreement spectrum in the
+  complex plane, and its largest real part against the consensus angle
+  (:mod:`drake_consensus.analysis`);
 - :func:`save_figure`: write an image (PNG by default) at :data:`DPI`.
 
 Agents are numbered 1..n in legends, as in the paper (index 0 in the arrays is agent 1).
@@ -36,6 +39,7 @@ from .results import SimulationResult
 
 __all__ = [
     "DPI",
+    "plot_angle_sweep",
     "plot_campaign_evolution",
     "plot_campaign_histograms",
     "plot_counterexample",
@@ -45,6 +49,7 @@ __all__ = [
     "plot_formation_vs_consensus",
     "plot_rotation_errors",
     "plot_sampled",
+    "plot_spectrum",
     "plot_translations",
     "plot_velocities",
     "save_figure",
@@ -549,6 +554,61 @@ def plot_exponential_rate(
         ax.grid(True, alpha=0.3)
         if curves:
             ax.legend(fontsize=7)
+    return fig
+
+
+def plot_spectrum(eigenvalues, *, title: str = "disagreement spectrum", tolerance=None):
+    """The eigenvalues ``lambda`` (complex, 1/s) in the complex plane, the imaginary axis drawn.
+
+    For :mod:`drake_consensus.analysis`: the spectrum of the linearized disagreement dynamics;
+    with ``tolerance`` the band ``|Re lambda| <= tolerance`` of a "marginal" verdict is shaded.
+    """
+    z = np.asarray(eigenvalues, dtype=complex).ravel()
+    fig, axes = _figure(1, 1, width=6.0, height=4.2)
+    ax = axes[0, 0]
+    ax.axvline(0.0, color="k", linewidth=0.8)
+    ax.axhline(0.0, color="k", linewidth=0.5, alpha=0.5)
+    if tolerance is not None:
+        ax.axvspan(-tolerance, tolerance, color="tab:gray", alpha=0.2)
+    unstable = z.real > 0
+    ax.plot(z.real[~unstable], z.imag[~unstable], "o", color="tab:blue", label="Re <= 0")
+    if unstable.any():
+        ax.plot(z.real[unstable], z.imag[unstable], "o", color="tab:red", label="Re > 0")
+    ax.set_xlabel("Re lambda [1/s]")
+    ax.set_ylabel("Im lambda [1/s]")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def plot_angle_sweep(
+    angles, curves: Mapping[str, np.ndarray], *, title: str = "", critical: float | None = None
+):
+    """The largest real part of a disagreement spectrum (1/s) against the consensus angle.
+
+    ``angles (m,)`` [rad]; ``curves`` maps a label to its ``(m,)`` values (e.g.
+    ``analysis.consensus_angle_sweep`` of law (9) on several graphs); ``critical`` draws a
+    vertical line (e.g. ``pi / 2``, where law (9)'s consensus points turn unstable).
+    """
+    if not curves:
+        raise ValueError("curves must hold at least one curve, got none")
+    angles = np.asarray(angles, dtype=float)
+    fig, axes = _figure(1, 1, width=7.0, height=4.2)
+    ax = axes[0, 0]
+    ax.axhline(0.0, color="k", linewidth=0.8)
+    if critical is not None:
+        ax.axvline(
+            critical, color="tab:red", linestyle=":", linewidth=1.2, label=f"theta = {critical:.4g}"
+        )
+    styles = _LINE_STYLES * len(curves)
+    for (label, values), style in zip(curves.items(), styles[: len(curves)], strict=True):
+        ax.plot(angles, np.asarray(values, dtype=float), style, label=label)
+    ax.set_xlabel("consensus angle theta [rad]")
+    ax.set_ylabel("max Re lambda of the disagreement spectrum [1/s]")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
     return fig
 
 

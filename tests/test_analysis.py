@@ -11,7 +11,7 @@ import pytest
 from pydrake.systems.framework import InputPortSelection, OutputPortSelection
 from pydrake.systems.primitives import FirstOrderTaylorApproximation
 
-from drake_consensus import analysis, graphs, laws, lie
+from drake_consensus import analysis, experiments, graphs, laws, lie
 from drake_consensus.build import build_diagram
 from drake_consensus.edges import EdgeList
 from drake_consensus.montecarlo import derive_seed
@@ -437,3 +437,13 @@ def test_consensus_of_law_9_beyond_pi_over_2_is_classified_a_saddle():
     assert result["equilibrium"] == "saddle" and result["verdict"] == "unstable"
     assert result["max_real_part"] > 1.0
     assert result["residual"] < 1e-12
+
+
+def test_linearization_experiment_finds_the_zero_crossing_at_pi_over_2(tmp_path):
+    report = experiments.run_linearization(tmp_path, quick=True)
+    assert (tmp_path / "linearization" / "law9_angle_sweep.png").is_file()
+    assert len(report.rows) == 3
+    for record in report.details["cases"]:
+        assert record["zero_crossing"] == pytest.approx(np.pi / 2, abs=1e-8)
+        values = list(record["max_real_part_at"].values())
+        assert values[0] < 0 < values[1] < values[2]

@@ -6,11 +6,13 @@ from pydrake.math import RotationMatrix
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
+from scalar_conversion import AutoDiffXd, check_scalar_conversion
 from scipy.spatial.transform import Rotation
 
 from drake_consensus import layout, lie
 from drake_consensus.systems import KinematicAgent, SampledKinematicAgent
 from drake_consensus.systems.kinematic_agent import (
+    KinematicAgent_,
     kinematic_state_derivative,
     poses_from_kinematic_state,
 )
@@ -297,3 +299,14 @@ def test_agent_uses_the_shared_kinematics():
         kinematic_state_derivative(x[None], xi[None], 0.7)[0],
     )
     np.testing.assert_array_equal(dut.GetPose(context), layout.unpack_poses(pose[0], 1)[0])
+
+
+def test_scalar_conversion_to_autodiff_matches_the_float_agent():
+    """KinematicAgent is a TemplateSystem: ToAutoDiffXd gives KinematicAgent_[AutoDiffXd] with
+    the float values bit for bit and derivatives equal to central differences."""
+    rng = np.random.default_rng(7)
+    agent = KinematicAgent(initial_pose=random_pose(rng), norm_stabilization=0.5)
+    assert isinstance(agent, KinematicAgent_[float])
+    ad = check_scalar_conversion(agent, [rng.standard_normal(6)])
+    assert isinstance(ad, KinematicAgent_[AutoDiffXd])
+    assert ad.get_input_port(0).get_name() == "twist"
