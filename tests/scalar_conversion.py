@@ -1,6 +1,7 @@
 """Shared check of the leaf systems' AutoDiffXd conversion (TemplateSystem): the converted system
-evaluates the float system's values bit for bit, and Drake's FirstOrderTaylorApproximation (its
-derivatives) matches central differences of the float system to 1e-7."""
+evaluates the float system's values (to rounding: numpy's matmul of object arrays sums in another
+order than its float loops), and Drake's FirstOrderTaylorApproximation (its derivatives) matches
+central differences of the float system to 1e-7."""
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd, ExtractValue
@@ -29,13 +30,19 @@ def _evaluate(system, state, inputs, output_index):
     return xdot, np.array(y, dtype=float)
 
 
-def check_scalar_conversion(system, inputs, *, output_index=0, h=1e-5, tol=1e-7):
-    """Assert the AutoDiffXd conversion of ``system`` (float) at the default state and ``inputs``
-    (one vector per input port): same values, derivatives equal to central differences."""
+def check_scalar_conversion(
+    system, inputs, *, output_index=0, ports=None, state=None, h=1e-5, tol=1e-7
+):
+    """Assert the AutoDiffXd conversion of ``system`` (float) at the default state (or
+    ``state``) and ``inputs`` (one vector per input port): the same values, and derivatives with
+    respect to the state and the input ports ``ports`` (default all) equal to central
+    differences. Returns the converted system."""
     ad = system.ToAutoDiffXd()
     context = system.CreateDefaultContext()
     has_state = context.num_continuous_states() > 0
     x0 = context.get_continuous_state_vector().CopyToVector() if has_state else None
+    if state is not None:
+        x0 = np.asarray(state, dtype=float)
     f0, y0 = _evaluate(system, x0, inputs, output_index)
     # values: AutoDiffXd inputs and state with zero derivatives give the float values exactly
     ad_context = ad.CreateDefaultContext()
@@ -44,15 +51,19 @@ def check_scalar_conversion(system, inputs, *, output_index=0, h=1e-5, tol=1e-7)
     for k, u in enumerate(inputs):
         ad.get_input_port(k).FixValue(ad_context, _constant(u))
     y_ad = ExtractValue(ad.get_output_port(output_index).Eval(ad_context)).ravel()
-    assert np.array_equal(y_ad, y0), "AutoDiffXd output values differ from the float system's"
+    scale = max(1.0, np.abs(y0).max())
+    assert np.abs(y_ad - y0).max() <= 1e-14 * scale, "AutoDiffXd output values differ"
     if has_state:
         f_ad = ExtractValue(ad.EvalTimeDerivatives(ad_context).CopyToVector()).ravel()
-        assert np.array_equal(f_ad, f0), "AutoDiffXd derivatives differ from the float system's"
+        scale = max(1.0, np.abs(f0).max())
+        assert np.abs(f_ad - f0).max() <= 1e-14 * scale, "AutoDiffXd derivatives differ"
     # derivatives: Drake's Taylor approximation (all input ports) against central differences
     context = system.CreateDefaultContext()
+    if x0 is not None:
+        context.SetContinuousState(x0)
     _set_inputs(system, context, inputs)
     sizes = [np.size(u) for u in inputs]
-    for port in range(len(inputs)):
+    for port in range(len(inputs)) if ports is None else ports:
         taylor = FirstOrderTaylorApproximation(
             system,
             context,

@@ -8,6 +8,7 @@ from law_reference import public_law_twists
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Multiplexer
+from scalar_conversion import AutoDiffXd, check_scalar_conversion
 
 from drake_consensus import graphs, laws, layout, lie
 from drake_consensus.edges import EdgeList
@@ -19,6 +20,7 @@ from drake_consensus.systems import (
     SampledKinematicAgent,
     SwitchingTopology,
 )
+from drake_consensus.systems.consensus_controller import ConsensusController_
 
 N = 5
 
@@ -299,3 +301,26 @@ def test_bad_adjacency_input_is_a_clear_error(bad, message):
     dut.GetInputPort("adjacency").FixValue(context, A.ravel())
     with pytest.raises(ValueError, match=message):
         dut.GetOutputPort("twist").Eval(context)
+
+
+# Laws (9), (10) use the measured matrices as they are, so central differences of the pose bus
+# entries are their derivatives; the second laws project perturbed (non-orthogonal) rotations to
+# SO(3) first, so theirs are checked along the agents' states (tests/test_analysis.py).
+@pytest.mark.parametrize(
+    "law",
+    [laws.LawSpec(kind="first_absolute"), laws.LawSpec(kind="first_relative", rotation_gain=2.0)],
+    ids=lambda spec: spec.describe(),
+)
+def test_scalar_conversion_to_autodiff_matches_the_float_controller(law):
+    """ConsensusController_[AutoDiffXd]: the float twist bit for bit, d twist / d poses equal to
+    central differences (the graph is read by value: it is a parameter, not differentiated)."""
+    rng = np.random.default_rng(11)
+    n = 4
+    A = graphs.random_quasi_strongly_connected(n, rng)
+    G = lie.make_pose(lie.random_rotations(n, rng, max_angle=1.0), rng.uniform(-1, 1, (n, 3)))
+    G_star = lie.make_pose(lie.random_rotations(n, rng, max_angle=0.5), rng.standard_normal((n, 3)))
+    dut = ConsensusController(agent_index=2, num_agents=n, law=law, formation=G_star)
+    inputs = [layout.pack_poses(G), layout.pack_adjacency(A)]
+    ad = check_scalar_conversion(dut, inputs, ports=[0])
+    assert isinstance(ad, ConsensusController_[AutoDiffXd])
+    assert ad.agent_index == 2 and ad.law == dut.law

@@ -10,6 +10,7 @@ import pytest
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
+from scalar_conversion import AutoDiffXd, check_scalar_conversion
 
 from drake_consensus import graphs, laws, lie
 from drake_consensus.build import build_diagram
@@ -21,8 +22,10 @@ from drake_consensus.systems.consensus_controller import ConsensusController
 from drake_consensus.systems.kinematic_agent import KinematicAgent, SampledKinematicAgent
 from drake_consensus.systems.swarm import (
     KinematicSwarm,
+    KinematicSwarm_,
     SampledKinematicSwarm,
     SwarmConsensusController,
+    SwarmConsensusController_,
     kinematic_state_derivative,
 )
 from drake_consensus.systems.switching_topology import SwitchingTopology
@@ -345,3 +348,22 @@ def test_every_experiment_in_diagrams_agrees_across_forms(path):
     assert scenario.level == "kinematic"
     scenario.horizon = min(scenario.horizon, 3.0)
     _assert_forms_agree(scenario)
+
+
+def test_scalar_conversion_of_the_swarm_plant_and_controller():
+    """KinematicSwarm_ and SwarmConsensusController_ convert to AutoDiffXd: the float values,
+    and derivatives equal to central differences (plant: state and twists; controller: poses)."""
+    rng = np.random.default_rng(5)
+    n = 4
+    G = lie.make_pose(lie.random_rotations(n, rng, max_angle=1.0), rng.uniform(-1, 1, (n, 3)))
+    plant = KinematicSwarm(initial_poses=G, norm_stabilization=0.7)
+    ad_plant = check_scalar_conversion(plant, [rng.standard_normal(6 * n)])
+    assert isinstance(ad_plant, KinematicSwarm_[AutoDiffXd]) and ad_plant.num_agents == n
+    A = graphs.random_quasi_strongly_connected(n, rng)
+    G_star = lie.make_pose(lie.random_rotations(n, rng, max_angle=0.5), rng.standard_normal((n, 3)))
+    controller = SwarmConsensusController(
+        num_agents=n, law=laws.LawSpec(kind="first_relative"), formation=G_star
+    )
+    ad = check_scalar_conversion(controller, [pack_poses(G), pack_adjacency(A)], ports=[0])
+    assert isinstance(ad, SwarmConsensusController_[AutoDiffXd])
+    assert ad.get_output_port(0).size() == 6 * n
