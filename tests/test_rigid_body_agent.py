@@ -18,9 +18,10 @@ from pydrake.multibody.tree import RotationalInertia, SpatialInertia
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
+from scalar_conversion import AutoDiffXd, check_scalar_conversion
 
 from drake_consensus.lie import hat, make_pose, quaternion_to_rotation, so3_angle, so3_exp
-from drake_consensus.systems.rigid_body_agent import RigidBodyAgent
+from drake_consensus.systems.rigid_body_agent import RigidBodyAgent, RigidBodyAgent_
 
 J_TEST = np.array([[2.0, 0.1, -0.2], [0.1, 3.0, 0.3], [-0.2, 0.3, 4.0]])
 M_TEST = 1.7
@@ -297,3 +298,21 @@ def test_bad_input_raises():
         RigidBodyAgent(inertia=np.eye(3), mass=1.0, initial_velocity=np.zeros(3))
     with pytest.raises(ValueError, match="norm_stabilization must be a finite non-negative"):
         RigidBodyAgent(inertia=np.eye(3), mass=1.0, norm_stabilization=-1.0)
+
+
+def test_scalar_conversion_to_autodiff_matches_the_float_body():
+    """RigidBodyAgent_[AutoDiffXd]: the float derivatives, and d/dx, d/dwrench of (16) equal to
+    central differences (at a non-trivial state, both outputs)."""
+    rng = np.random.default_rng(3)
+    M = rng.standard_normal((3, 3))
+    body = RigidBodyAgent(
+        inertia=M @ M.T + np.eye(3),
+        mass=1.7,
+        initial_pose=make_pose(so3_exp(rng.standard_normal(3)), rng.standard_normal(3)),
+        initial_velocity=rng.standard_normal(6),
+    )
+    wrench = [rng.standard_normal(6)]
+    ad = check_scalar_conversion(body, wrench, output_index=0)
+    check_scalar_conversion(body, wrench, output_index=1)
+    assert isinstance(ad, RigidBodyAgent_[AutoDiffXd])
+    assert ad.mass == body.mass and np.array_equal(ad.inertia, body.inertia)

@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scalar_conversion import AutoDiffXd, check_scalar_conversion
 
 from drake_consensus.dynamic_laws import DynamicLawSpec, dynamic_wrench
 from drake_consensus.graphs import random_quasi_strongly_connected
 from drake_consensus.layout import pack_poses
 from drake_consensus.lie import make_pose, random_rotations
-from drake_consensus.systems.torque_force_controller import TorqueForceController
+from drake_consensus.systems.torque_force_controller import (
+    TorqueForceController,
+    TorqueForceController_,
+)
 
 
 def _data(n=5, seed=0):
@@ -161,3 +165,32 @@ def test_reads_only_the_neighbours():
     dut.get_poses_input_port().FixValue(context, bus.ravel())
     dut.get_velocities_input_port().FixValue(context, velocities.ravel())
     np.testing.assert_array_equal(dut.get_wrench_output_port().Eval(context), expected)
+
+
+@pytest.mark.parametrize(
+    "law",
+    [
+        DynamicLawSpec(rotation="absolute"),
+        DynamicLawSpec(rotation="relative", representation="axis_angle"),
+        DynamicLawSpec(rotation="relative", representation="modified_rodrigues"),
+    ],
+    ids=lambda spec: spec.describe(),
+)
+@pytest.mark.parametrize("formation", [False, True])
+def test_scalar_conversion_to_autodiff_matches_the_float_controller(law, formation):
+    """TorqueForceController_[AutoDiffXd]: the float wrench, and d wrench / d velocities equal to
+    central differences (the pose bus entries are rotation matrices: the laws take their
+    logarithms, so their derivatives are checked along the agents' states, test_analysis)."""
+    A, G, xi, J, m, G_star, _ = _data(n=4, seed=2)
+    dut = TorqueForceController(
+        agent_index=1,
+        num_agents=4,
+        law=law,
+        inertia=J,
+        mass=m,
+        adjacency=A,
+        formation=G_star if formation else None,
+    )
+    ad = check_scalar_conversion(dut, [pack_poses(G), xi.ravel()], ports=[1])
+    assert isinstance(ad, TorqueForceController_[AutoDiffXd])
+    assert ad.agent_index == 1 and np.array_equal(ad.neighbours, dut.neighbours)
