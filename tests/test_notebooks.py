@@ -59,6 +59,7 @@ def test_notebooks_exist_without_outputs():
         "04_monte_carlo",
         "05_representations",
         "06_your_own_law",
+        "07_linearization",
     ]
     for path in NOTEBOOKS:
         book = nbformat.read(path, as_version=4)
