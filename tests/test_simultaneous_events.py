@@ -15,19 +15,26 @@ third, logs at other periods and per-agent switching signals whose times coincid
 Every logged quantity at a log time ``t`` is the value in force on ``[t, t + dt)``.
 """
 
+import pathlib
 from fractions import Fraction
 
 import numpy as np
 import pytest
 import scipy.linalg
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_consensus import graphs, instants, laws, lie, simulation
 from drake_consensus.edges import EdgeList
 from drake_consensus.results import SimulationResult
 from drake_consensus.scenario import load_scenario, realize
+from drake_consensus.systems import SampledKinematicAgent
 from drake_consensus.systems.measurement import measurement_noise
 
-PAPER = "diagrams/sampled_noisy_switching_first_absolute.yaml"
+PAPER = (
+    pathlib.Path(__file__).parents[1] / "diagrams" / "sampled_noisy_switching_first_absolute.yaml"
+)
 TOL = 1e-9
 
 
@@ -245,13 +252,16 @@ def test_per_agent_signals_at_sample_times(form):
     rng = np.random.default_rng(11)
     base = [0.3, 0.7, 1.1, 2.0, 2.9, 3.3, 4.4, 5.0, 6.1, 7.7, 8.8, 9.9]
     times = [sorted(rng.choice(base, size=6, replace=False).tolist()) for _ in range(5)]
+    # Nominally equal times rounded either way: 3 * 0.1 = 0.30000000000000004 and 0.3.
+    times[0] = sorted({*times[0], 3 * 0.1} - {0.3})
+    times[1] = sorted({*times[1], 0.3})
     signals = [
         _agent_signals(5, times[i], np.random.default_rng(i))[i] for i in range(5)
     ]  # agent i's own row and times
     scenario = paper_scenario(form=form, **{"graph.kind": "schedule", "graph.signals": signals})
     result, realization = check_replay(scenario)
-    # Nominally equal times of different agents merge into one instant of the topology.
-    assert realization.schedule.num_switches >= 6
+    # Nominally equal times of different agents are one instant of the topology.
+    assert {0.3, 3 * 0.1} <= set(realization.schedule.switching_times.tolist())
     assert coinciding(result.switching_times, 0.1) == result.switching_times.size
 
 
@@ -339,3 +349,21 @@ def test_adjacency_at_is_tolerant_at_switching_instants():
     np.testing.assert_array_equal(result.adjacency_at(0.3), A1)  # 0.29999999999999998
     np.testing.assert_array_equal(result.adjacency_at(0.2999), A0)
     np.testing.assert_array_equal(result.adjacency_at(np.array([0.0, 0.3])), [A0, A1])
+
+
+def test_sampled_agent_holds_the_twist_of_each_instant():
+    """The held twist is the input at the last sample; the pose the exact flow with it."""
+    G0 = lie.make_pose(lie.random_rotations(1, np.random.default_rng(3)), np.zeros((1, 3)))[0]
+    builder = DiagramBuilder()
+    agent = builder.AddSystem(SampledKinematicAgent(period=0.1, initial_pose=G0, offset=0.2))
+    clock = builder.AddSystem(ConstantVectorSource(np.array([0.1, 0.2, 0.3, 1.0, 0.0, 0.5])))
+    builder.Connect(clock.get_output_port(), agent.get_twist_input_port())
+    simulator = Simulator(builder.Build())
+    context = agent.GetMyContextFromRoot(simulator.get_mutable_context())
+    simulator.AdvanceTo(0.15)  # before the first sample: nothing held, the initial pose
+    np.testing.assert_array_equal(agent.get_held_twist_output_port().Eval(context), np.zeros(6))
+    np.testing.assert_array_equal(agent.GetPose(context), G0)
+    simulator.AdvanceTo(0.45)
+    xi = np.array([0.1, 0.2, 0.3, 1.0, 0.0, 0.5])
+    np.testing.assert_array_equal(agent.get_held_twist_output_port().Eval(context), xi)
+    np.testing.assert_allclose(agent.GetPose(context), G0 @ lie.se3_exp(0.25 * xi), atol=1e-14)
