@@ -74,14 +74,14 @@ def test_overrides_dotted_and_yaml():
     assert (s.seed, s.law.kind, s.graph.density) == (4, "first_relative", 0.25)
     s = load_scenario("seed: 1", overrides="horizon: 3.5")
     assert s.horizon == 3.5
-    with pytest.raises(ValueError, match=r"overrides.*unknown to the schema"):
+    with pytest.raises(ValueError, match=r"overrides.*unknown key 'law.knd'"):
         load_scenario("seed: 1", overrides={"law.knd": "x"})
 
 
 @pytest.mark.parametrize(
     "text, match",
     [
-        ("sed: 1", r"<text>: invalid scenario: .*\['sed'\] were unknown"),
+        ("sed: 1", r"<text>: unknown key 'sed' \(line 1\); did you mean 'seed'\?"),
         (
             "graph: {kind: rnd}",
             r"graph.kind must be one of \['complete', 'cycle', 'fixed'.*got 'rnd'",

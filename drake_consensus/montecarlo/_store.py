@@ -113,6 +113,12 @@ def parse_store(data: bytes, path, repair: bool) -> tuple[dict | None, dict[int,
     for number, entry in entries[1:]:
         if entry.get("type") != "run":
             continue
+        index = entry.get("run_index")
+        if isinstance(index, bool) or not isinstance(index, int) or index < 0:
+            raise ValueError(
+                f"store {str(path)!r} is corrupt: line {number} has run_index {index!r}, "
+                "expected an integer >= 0"
+            )
         record = RunRecord.from_json(entry)
         if record.run_index in records:
             raise ValueError(
