@@ -35,15 +35,15 @@ becomes a one-line message. Exit codes: 0 success, 1 simulation/drawing failure,
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import json
+import os
 import pathlib
-import re
-import shutil
-import subprocess
 import sys
+import textwrap
 import warnings
 
-from . import analysis, plotting
+from . import analysis, drawing, plotting
 from .build import build_diagram
 from .experiments import EXPERIMENTS, QUICK_RUNS, reproduce
 from .guards import NonFiniteError, RunBudgetExceeded
@@ -70,76 +70,154 @@ class _RunFailure(Exception):
     """A simulation stopped by its guard (non-finite state, budget): one line, exit code 1."""
 
 
+def _add_parser(subparsers, name, *, help, description, examples):
+    """A subcommand parser with a description and an examples section in its ``--help``."""
+    parser = subparsers.add_parser(
+        name,
+        help=help,
+        description=textwrap.fill(description, 88),
+        epilog="examples:\n" + "\n".join(f"  {line}" for line in examples),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.set_defaults(subparser=parser)  # errors after parsing print this usage
+    return parser
+
+
+def _add_scenario(parser) -> None:
+    parser.add_argument("scenario", metavar="SCENARIO", help="scenario YAML file (see diagrams/)")
+
+
+def _add_output(parser, default: str, what: str) -> None:
+    parser.add_argument(
+        "--output", "-o", default=default, metavar="DIR", help=f"output folder for {what}"
+    )
+
+
+def _add_horizon_seed(parser, seed_help: str) -> None:
+    parser.add_argument(
+        "--horizon",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="override the scenario's horizon [s]",
+    )
+    parser.add_argument("--seed", type=int, default=None, metavar="SEED", help=seed_help)
+
+
 def _add_run(subparsers):
-    p = subparsers.add_parser("run", help="simulate a scenario and save result, plots, scenario")
-    p.add_argument("scenario", help="scenario YAML file (see diagrams/)")
-    p.add_argument("--output", "-o", default=None, help="output directory (default: ./<name>)")
-    p.add_argument("--horizon", type=float, default=None, help="override the horizon [s]")
-    p.add_argument("--seed", type=int, default=None, help="override the seed")
+    p = _add_parser(
+        subparsers,
+        "run",
+        help="simulate a scenario and save result, plots, scenario",
+        description=(
+            "Simulate a scenario with Drake's Simulator and write result.npz, the resolved "
+            "scenario.yaml and the plots (PNG) into DIR; print the final disagreement. A run "
+            "that becomes non-finite or exceeds its budget (DRAKE_CONSENSUS_BUDGET) stops with "
+            "one line and exit code 1."
+        ),
+        examples=[
+            "drake-consensus run diagrams/fig1_first_absolute.yaml -o out/fig1",
+            "drake-consensus run diagrams/fig1_first_relative.yaml --horizon 5 --seed 3",
+            "drake-consensus run diagrams/fig1_first_absolute.yaml --meshcat out/fig1.html",
+        ],
+    )
+    _add_scenario(p)
+    _add_output(p, None, "the result and plots (default: ./<scenario name>)")
+    _add_horizon_seed(p, "override the scenario's seed")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument(
         "--meshcat",
-        metavar="FILE.html",
+        metavar="FILE",
         default=None,
-        help="also write a 3-D Meshcat animation of the agents (self-contained HTML)",
+        help="also write a 3-D Meshcat animation of the agents (self-contained .html)",
     )
     p.set_defaults(func=_run_command)
 
 
 def _add_draw(subparsers):
-    p = subparsers.add_parser("draw", help="draw the scenario's block diagram with Graphviz")
-    p.add_argument("scenario", help="scenario YAML file")
+    p = _add_parser(
+        subparsers,
+        "draw",
+        help="draw the scenario's block diagram with Graphviz",
+        description=(
+            "Draw the block diagram of a scenario with Graphviz's dot (short class names, "
+            "deterministic: the same scenario always gives the same file). Writes "
+            "<scenario>.svg into the current folder, or into DIR, or to FILE when -o ends in "
+            ".svg, .png, .pdf or .dot (the Graphviz text)."
+        ),
+        examples=[
+            "drake-consensus draw diagrams/sampled_noisy_switching_first_absolute.yaml",
+            "drake-consensus draw diagrams/fig1_first_absolute.yaml -o out/",
+            "drake-consensus draw diagrams/dynamic_multibody_plant.yaml -o plant.png",
+        ],
+    )
+    _add_scenario(p)
     p.add_argument(
         "--output",
         "-o",
         default=None,
-        help="output file (.svg, .png, .pdf or .dot; default: <scenario>.svg)",
+        metavar="PATH",
+        help="output folder, or file ending in .svg, .png, .pdf or .dot (default: ./)",
     )
-    p.add_argument("--max-depth", type=int, default=1, help="Graphviz depth of nested diagrams")
+    p.add_argument(
+        "--max-depth",
+        type=int,
+        default=1,
+        metavar="N",
+        help="levels of nested diagrams drawn (default 1)",
+    )
     p.set_defaults(func=_draw_command)
 
 
-def _add_workers(parser, default: int) -> None:
+DEFAULT_WORKERS = 2
+"""Worker processes of ``montecarlo`` and ``reproduce`` unless ``--workers`` is given (the
+records do not depend on it)."""
+
+
+def _add_workers(parser) -> None:
     parser.add_argument(
         "--workers",
         type=int,
-        default=default,
+        default=DEFAULT_WORKERS,
         metavar="K",
-        help=f"worker processes (default {default})",
+        help=f"worker processes (default {DEFAULT_WORKERS}; a warning above the CPU count)",
     )
 
 
 def _add_montecarlo(subparsers):
-    p = subparsers.add_parser(
-        "montecarlo", help="Monte Carlo campaigns over seeds (success rates, resumable store)"
+    p = _add_parser(
+        subparsers,
+        "montecarlo",
+        help="Monte Carlo campaigns over seeds (success rates, resumable store)",
+        description=(
+            "Run N simulations of a scenario with seeds derived from the campaign seed, judge "
+            "each (consensus within the tolerances at the horizon, else a failure class), and "
+            "write the store DIR/campaign.jsonl (resumed when run again), summary.json and "
+            "histograms.png into DIR; print the success rate with its confidence interval. "
+            "Exit 130 when interrupted (finished runs are kept)."
+        ),
+        examples=[
+            "drake-consensus montecarlo diagrams/montecarlo_haar_first_absolute.yaml --runs 1000",
+            "drake-consensus montecarlo diagrams/montecarlo_ball_first_relative.yaml -o out/ball "
+            "--workers 1",
+            "drake-consensus montecarlo SCENARIO --scheduler tcp://127.0.0.1:8786",
+        ],
     )
-    p.add_argument("scenario", metavar="SCENARIO", help="scenario YAML file")
+    _add_scenario(p)
     p.add_argument(
         "--runs", type=int, default=100, metavar="N", help="number of runs (default 100)"
     )
-    _add_workers(p, default=1)
-    p.add_argument(
-        "--output",
-        default="montecarlo",
-        metavar="DIR",
-        help="output directory for summary.json and histograms.png (default ./montecarlo)",
+    _add_workers(p)
+    _add_output(
+        p, "montecarlo", "the store, summary.json and histograms.png (default ./montecarlo)"
     )
     p.add_argument(
         "--store",
         default=None,
-        metavar="PATH",
+        metavar="FILE",
         help="JSON Lines store to append to / resume from (default DIR/campaign.jsonl)",
     )
-    p.add_argument(
-        "--seed", type=int, default=None, help="campaign seed (default: the scenario's seed)"
-    )
-    p.add_argument(
-        "--horizon",
-        type=float,
-        default=None,
-        metavar="SECONDS",
-        help="override the scenario's horizon",
-    )
+    _add_horizon_seed(p, "campaign seed (default: the scenario's seed)")
     defaults = SuccessCriterion()
     for what, metavar, unit, signal in (
         ("rotation", "RAD", "rad", "max geodesic disagreement"),
@@ -157,18 +235,21 @@ def _add_montecarlo(subparsers):
         "--confidence",
         type=float,
         default=0.95,
-        help="confidence level of the success-rate interval (default 0.95)",
+        metavar="LEVEL",
+        help="confidence level of the success-rate interval, in (0, 1) (default 0.95)",
     )
     p.add_argument(
         "--interval",
         choices=INTERVAL_METHODS,
         default="clopper-pearson",
-        help="default interval method (default clopper-pearson)",
+        metavar="METHOD",
+        help=f"interval method, one of {', '.join(INTERVAL_METHODS)} (default clopper-pearson)",
     )
     p.add_argument(
         "--on-error",
         choices=("raise", "record"),
         default="raise",
+        metavar="raise|record",
         help="a run that raises stops the campaign (raise) or is stored as class 'error' (record)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -183,6 +264,7 @@ def _add_montecarlo(subparsers):
         "--path",
         choices=PATHS,
         default="auto",
+        metavar="|".join(PATHS),
         help="auto (default): many runs in one vectorized simulation when the scenario allows "
         "it (kinematic, continuous measurement, fixed graph); single: one simulation per run",
     )
@@ -202,16 +284,29 @@ def _add_montecarlo(subparsers):
 
 
 def _add_reproduce(subparsers):
-    p = subparsers.add_parser("reproduce", help="reproduce the paper's experiments and figures")
-    p.add_argument(
-        "--output", default="results", metavar="DIR", help="output folder (default results/)"
+    p = _add_parser(
+        subparsers,
+        "reproduce",
+        help="reproduce the paper's experiments and figures",
+        description=(
+            "Run the paper's experiments from the scenario files in diagrams/ (or "
+            "DRAKE_CONSENSUS_DIAGRAMS) at the paper's sizes and write figures (PNG), raw data "
+            "and results.md / results.json (ours next to the paper's) into DIR. Exit 130 when "
+            "interrupted (the Monte Carlo stores resume)."
+        ),
+        examples=[
+            "drake-consensus reproduce",
+            "drake-consensus reproduce --quick -o out/quick",
+            "drake-consensus reproduce --only fig1 counterexample --workers 1",
+        ],
     )
+    _add_output(p, "results", "figures, data and the results table (default ./results)")
     p.add_argument(
         "--quick",
         action="store_true",
         help=f"reduced sizes ({QUICK_RUNS} Monte Carlo runs instead of 1000, 10 instead of 100)",
     )
-    _add_workers(p, default=2)
+    _add_workers(p)
     p.add_argument(
         "--only",
         nargs="+",
@@ -224,9 +319,15 @@ def _add_reproduce(subparsers):
 
 
 def _add_linearize(subparsers):
-    p = subparsers.add_parser(
+    p = _add_parser(
+        subparsers,
         "linearize",
         help="spectrum, rate and stability of the closed loop linearized with Drake",
+        examples=[
+            "drake-consensus linearize diagrams/fig1_first_relative.yaml",
+            "drake-consensus linearize diagrams/fig1_first_absolute.yaml --at consensus "
+            "--angle 3.0 --json",
+        ],
         description=(
             "Linearize the scenario's closed loop (fixed graph, continuous measurements) with "
             "Drake in the agents' body tangent coordinates and print the spectrum of the "
@@ -237,10 +338,11 @@ def _add_linearize(subparsers):
             "equilibria: there the first-order Taylor approximation is used, and said."
         ),
     )
-    p.add_argument("scenario", help="scenario YAML file")
+    _add_scenario(p)
     p.add_argument(
         "--at",
         choices=list(analysis.LINEARIZATION_POINTS),
+        metavar="|".join(analysis.LINEARIZATION_POINTS),
         default="consensus",
         help="where to linearize (default consensus)",
     )
@@ -251,7 +353,13 @@ def _add_linearize(subparsers):
         metavar="THETA",
         help="with --at consensus: angle of the common rotation (rad, in [0, pi])",
     )
-    p.add_argument("--horizon", type=float, default=None, help="override the horizon (s)")
+    p.add_argument(
+        "--horizon",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="override the scenario's horizon [s]",
+    )
     p.add_argument(
         "--json",
         action="store_true",
@@ -265,6 +373,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="drake-consensus",
         description="Consensus and formation control on SE(3) as Drake block diagrams.",
+        epilog="run 'drake-consensus COMMAND --help' for a command's options and examples",
+    )
+    parser.add_argument(
+        "--version",
+        action="version",
+        version=f"%(prog)s {_package_version()} (drake {_package_version('drake')})",
     )
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     subparsers.required = True
@@ -274,6 +388,53 @@ def build_parser() -> argparse.ArgumentParser:
     _add_reproduce(subparsers)
     _add_linearize(subparsers)
     return parser
+
+
+def _package_version(name: str = "drake_consensus") -> str:
+    try:
+        return importlib.metadata.version(name)
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover (not installed)
+        return "unknown"
+
+
+def _check_output_dir(path, flag: str) -> pathlib.Path:
+    """``path`` can be created as a folder and written to (checked before any run)."""
+    path = pathlib.Path(path)
+    if path.exists() and not path.is_dir():
+        raise _UsageError(f"{flag} {path}: {path} is a file, not a folder")
+    existing = path
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise _UsageError(f"{flag} {path}: {existing} is a file, not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise _UsageError(f"{flag} {path}: {existing} is not writable")
+    return path
+
+
+def _check_output_file(path, flag: str, suffixes=None) -> pathlib.Path:
+    """``path`` can be written as a file (its folder checked as :func:`_check_output_dir`)."""
+    path = pathlib.Path(path)
+    if path.is_dir():
+        raise _UsageError(f"{flag} {path}: is a folder, expected a file")
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise _UsageError(f"{flag} {path}: expected a file ending in {' or '.join(suffixes)}")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise _UsageError(f"{flag} {path}: is not writable")
+    _check_output_dir(path.parent, flag)
+    return path
+
+
+def _check_workers(workers: int) -> None:
+    if workers < 1:
+        raise _UsageError(f"--workers must be >= 1, got {workers}")
+    cpus = os.cpu_count() or 1
+    if workers > cpus:
+        print(
+            f"warning: --workers {workers} is more than the {cpus} CPUs of this machine; the "
+            "runs share them (same results, no faster)",
+            file=sys.stderr,
+        )
 
 
 def _load(path, overrides=None):
@@ -292,7 +453,9 @@ def _run_command(args) -> int:
     if args.seed is not None:
         overrides["seed"] = int(args.seed)
     scenario = _load(args.scenario, overrides)
-    output = pathlib.Path(args.output if args.output is not None else scenario.name)
+    output = _check_output_dir(args.output if args.output is not None else scenario.name, "-o")
+    if args.meshcat is not None:
+        _check_output_file(args.meshcat, "--meshcat", (".html",))
     output.mkdir(parents=True, exist_ok=True)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -345,52 +508,34 @@ def _run_command(args) -> int:
     return 0
 
 
-def _short_class_names(dot_text: str) -> str:
-    """Drop the module path of Python leaf systems in Graphviz labels (``a.b.Class`` -> ``Class``).
-
-    Drake labels a Python system with its fully qualified class name, which makes the boxes of
-    the drawing several times wider than their ports; the system names (``agent_0``, ...) stay.
-    """
-    return re.sub(r"<B>(?:[A-Za-z_]\w*\.)+([A-Za-z_]\w*)</B>", r"<B>\1</B>", dot_text)
-
-
 def _draw_command(args) -> int:
     scenario = _load(args.scenario)
     if args.max_depth < 0:
         raise _UsageError(f"--max-depth must be >= 0, got {args.max_depth}")
-    output = (
-        pathlib.Path(args.output)
-        if args.output
-        else pathlib.Path(args.scenario).with_suffix(".svg")
-    )
-    fmt = output.suffix.lstrip(".").lower() or "svg"
-    if fmt not in ("svg", "png", "pdf", "dot"):
-        raise _UsageError(
-            f"--output: unsupported format {output.suffix!r}; use .svg, .png, .pdf or .dot"
-        )
+    name = pathlib.Path(args.scenario).with_suffix(".svg").name
+    if args.output is None:
+        output = pathlib.Path(name)
+    elif pathlib.Path(args.output).suffix:
+        output = pathlib.Path(args.output)
+        if output.suffix.lstrip(".").lower() not in drawing.FORMATS:
+            raise _UsageError(
+                f"-o: unsupported format {output.suffix!r}; use .svg, .png, .pdf or .dot"
+            )
+    else:
+        output = _check_output_dir(args.output, "-o") / name
+    _check_output_file(output, "-o")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         built = build_diagram(scenario)
-    dot_text = _short_class_names(built.diagram.GetGraphvizString(max_depth=args.max_depth))
+    dot_text = drawing.diagram_dot(built.diagram, max_depth=args.max_depth)
     output.parent.mkdir(parents=True, exist_ok=True)
-    if fmt == "dot":
-        output.write_text(dot_text)
-    else:
-        dot = shutil.which("dot")
-        if dot is None:
-            raise _UsageError(
-                "Graphviz 'dot' was not found on PATH (install graphviz, e.g. apt-get install "
-                "graphviz); use --output FILE.dot to write the Graphviz text instead"
-            )
-        completed = subprocess.run(
-            [dot, f"-T{fmt}", "-o", str(output)],
-            input=dot_text.encode(),
-            capture_output=True,
-            check=False,
-        )
-        if completed.returncode != 0:
-            print(f"dot failed: {completed.stderr.decode(errors='replace')}", file=sys.stderr)
-            return 1
+    try:
+        drawing.render(dot_text, output)
+    except ValueError as error:
+        if "not found on PATH" in str(error):
+            raise _UsageError(str(error)) from None
+        print(f"drake-consensus draw: error: {error}", file=sys.stderr)
+        return 1
     print(f"wrote {output}")
     return 0
 
@@ -400,8 +545,11 @@ def _montecarlo_command(args) -> int:
 
     Returns 0 on completion, 130 when interrupted (the finished runs are kept in the store).
     """
-    output = pathlib.Path(args.output)
-    store = pathlib.Path(args.store) if args.store else output / "campaign.jsonl"
+    output = _check_output_dir(args.output, "-o")
+    store = _check_output_file(args.store if args.store else output / "campaign.jsonl", "--store")
+    if not 0.0 < args.confidence < 1.0:
+        raise _UsageError(f"--confidence must be in (0, 1), got {args.confidence:g}")
+    _check_workers(args.workers)
     scenario = _load(args.scenario)
     try:
         criterion = SuccessCriterion(
@@ -480,6 +628,8 @@ def _linearize_command(args) -> int:
 
 
 def _reproduce_command(args) -> int:
+    _check_output_dir(args.output, "-o")
+    _check_workers(args.workers)
     try:
         reproduce(args.output, quick=args.quick, workers=args.workers, only=args.only)
     except KeyboardInterrupt:
@@ -496,7 +646,10 @@ def _reproduce_command(args) -> int:
 
 def main(argv=None) -> int:
     """Entry point of ``drake-consensus``; returns the exit code."""
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # the subcommand's usage, not the top-level one
+        args.subparser.error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         code = args.func(args)
     except _UsageError as error:

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from drake_consensus import cli
+from drake_consensus import cli, drawing
 from drake_consensus.results import SimulationResult
 
 DIAGRAMS = pathlib.Path(__file__).resolve().parents[1] / "diagrams"
@@ -60,7 +60,7 @@ def test_draw_svg_and_dot(tmp_path):
 
 
 def test_draw_without_dot_is_a_clear_error(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(cli.shutil, "which", lambda name: None)
+    monkeypatch.setattr(drawing.shutil, "which", lambda name: None)
     assert cli.main(["draw", str(FIG1), "-o", str(tmp_path / "x.svg")]) == 2
     assert "Graphviz 'dot' was not found" in capsys.readouterr().err
 
@@ -86,7 +86,12 @@ def test_every_subcommand_is_registered_with_its_arguments(capsys):
         assert f"usage: drake-consensus {name}" in capsys.readouterr().out
     parser = cli.build_parser()
     args = parser.parse_args(["montecarlo", "s.yaml"])
-    assert (args.runs, args.workers, args.output, args.store) == (100, 1, "montecarlo", None)
+    assert (args.runs, args.workers, args.output, args.store) == (
+        100,
+        cli.DEFAULT_WORKERS,
+        "montecarlo",
+        None,
+    )
     assert (args.rotation_tolerance, args.translation_tolerance) == (1e-3, 1e-3)
     assert (args.interval, args.on_error, args.confidence) == ("clopper-pearson", "raise", 0.95)
     with pytest.raises(SystemExit):

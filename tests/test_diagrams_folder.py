@@ -58,7 +58,7 @@ def test_drawing_exists(name):
     text = svg.read_text()
     assert "<svg" in text and "controller_0" in text
     if name in DYNAMIC:  # fixed graphs: no topology block; agents or the MultibodyPlant
-        assert "velocity" in text and ("agent_0" in text or "multibody_agents" in text)
+        assert "velocit" in text and ("agent_0" in text or "multibody_agents" in text)
     else:
         assert "topology" in text
 
