@@ -43,34 +43,63 @@ def _cli(args, env=None, timeout=180):
     )
 
 
-@pytest.mark.parametrize(
-    ("overrides", "key", "count_name"),
-    [
-        ({"horizon": 1e300}, "log_period", "log points"),
-        ({"log_period": 5e-324}, "log_period", "log points"),
-        ({"integrator.accuracy": 1e-300}, "integrator.accuracy", "integrator steps"),
-        ({"integrator.max_step": 1e-300}, "integrator.max_step", "integrator steps"),
-        (
-            {"integrator.fixed_step": True, "integrator.max_step": 1e-9},
-            "integrator.max_step",
-            "integrator steps",
-        ),
-        (
-            {"graph.kind": "switching_random", "graph.switching_period": 1e-9},
-            "graph.switching_period",
-            "graph switches",
-        ),
-        (
-            {"measurement.sampling_period": 1e-12, "measurement.noise": "additive"},
-            "measurement.sampling_period",
-            "measurement samples",
-        ),
-    ],
-)
-def test_work_beyond_the_budget_is_refused_naming_key_count_and_budget(overrides, key, count_name):
-    with pytest.raises(ValueError) as raised:
-        load_scenario(FIG1, overrides)
-    message = str(raised.value)
+REFUSED = [
+    ({"horizon": 1e300}, "log_period", "log points"),
+    ({"log_period": 5e-324}, "log_period", "log points"),
+    ({"integrator.accuracy": 1e-300}, "integrator.accuracy", "integrator steps"),
+    ({"integrator.max_step": 1e-300}, "integrator.max_step", "integrator steps"),
+    (
+        {"integrator.fixed_step": True, "integrator.max_step": 1e-9},
+        "integrator.max_step",
+        "integrator steps",
+    ),
+    (
+        {"graph.kind": "switching_random", "graph.switching_period": 1e-9},
+        "graph.switching_period",
+        "graph switches",
+    ),
+    (
+        {"measurement.sampling_period": 1e-12, "measurement.noise": "additive"},
+        "measurement.sampling_period",
+        "measurement samples",
+    ),
+]
+"""Inputs that were accepted and never finished: each is refused before anything is built."""
+
+_REFUSE_SCRIPT = """
+import json, sys
+from drake_consensus.scenario import load_scenario
+from drake_consensus.simulation import simulate
+out = []
+for overrides in json.loads(sys.argv[2]):
+    try:
+        simulate(load_scenario(sys.argv[1], overrides))
+        out.append("finished")
+    except ValueError as error:
+        out.append(str(error))
+print(json.dumps(out))
+"""
+
+
+@pytest.fixture(scope="module")
+def refusals():
+    """The messages of :data:`REFUSED`, from one subprocess with a timeout (a regression
+    would hang, not fail)."""
+    cases = json.dumps([overrides for overrides, _, _ in REFUSED])
+    completed = subprocess.run(
+        [sys.executable, "-c", _REFUSE_SCRIPT, str(FIG1), cases],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert completed.returncode == 0, completed.stderr
+    return json.loads(completed.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.parametrize("case", range(len(REFUSED)))
+def test_work_beyond_the_budget_is_refused_naming_key_count_and_budget(refusals, case):
+    _, key, count_name = REFUSED[case]
+    message = refusals[case]
     assert message.startswith(f"{key}:"), message
     assert count_name in message and "beyond the budget" in message
     assert guards.BUDGET_ENV_VAR in message or "infinite" in message
@@ -175,6 +204,31 @@ def test_a_run_beyond_its_wall_clock_budget_ends_with_a_clear_error(tmp_path):
     assert completed.returncode == 1, completed.stderr
     last = completed.stderr.strip().splitlines()[-1]
     assert "wall-clock budget of 1 s" in last and "DRAKE_CONSENSUS_BUDGET" in last, last
+
+
+CRAWL = """num_agents: 5
+horizon: 10.0
+law: {kind: first_absolute, rotation_gain: 1.0e+6, translation_gain: 1.0e+6}
+graph: {kind: complete}
+measurement: {sampling_period: 0.1, noise: additive, magnitude: 1.0e+3}
+"""
+"""Gains and noise so large that the error-controlled integrator crawls (t ~ 1e-8 s after
+seconds of wall time): accepted (no count is large), ended by the wall-clock budget."""
+
+
+@pytest.mark.slow
+def test_a_crawling_run_and_campaign_end_by_the_wall_clock_budget(tmp_path):
+    scenario = tmp_path / "crawl.yaml"
+    scenario.write_text(CRAWL)
+    budget = {guards.BUDGET_ENV_VAR: "wall_time=1"}
+    completed = _cli(["run", str(scenario), "-o", str(tmp_path / "run")], env=budget, timeout=90)
+    assert completed.returncode == 1, completed.stderr
+    assert "wall-clock budget of 1 s" in completed.stderr.strip().splitlines()[-1]
+    args = ["montecarlo", str(scenario), "-o", str(tmp_path / "mc"), "--runs", "2"]
+    completed = _cli([*args, "--workers", "2", "--no-progress"], env=budget, timeout=120)
+    assert completed.returncode == 0, completed.stderr
+    summary = json.loads((tmp_path / "mc" / "summary.json").read_text())
+    assert summary["failure_counts"]["timeout"] == 2, summary["failure_counts"]
 
 
 def test_a_campaign_stores_timeouts_and_divergences_and_goes_on(tmp_path, monkeypatch):
