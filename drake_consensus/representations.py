@@ -187,6 +187,12 @@ class Representation:
         return y
 
 
+def _square(x):
+    """``x * x``: numpy's ``x ** 2`` for floats, bit for bit; for AutoDiffXd (Drake >= 1.53)
+    ``x ** 2`` differentiates through ``pow``, which divides by ``x`` and fails at 0."""
+    return x * x
+
+
 def _series(small, approx, exact_fn, x):
     if is_object_array(x):
         return where_elementwise(small, approx, exact_fn, x)
@@ -261,7 +267,7 @@ def _make() -> dict[str, Representation]:
         description="Rodrigues parameters (Gibbs vector) tan(theta/2) u",
         g=asarray(lambda t: np.tan(t / 2)),
         g_inverse=asarray(lambda s: 2 * np.arctan(s)),
-        g_prime=asarray(lambda t: 0.5 / np.cos(t / 2) ** 2),
+        g_prime=asarray(lambda t: 0.5 / _square(np.cos(t / 2))),
         g_over_theta=asarray(
             lambda t: _series(np.abs(t) < 1e-4, 0.5 + t * t / 24.0, lambda a: np.tan(a / 2) / a, t)
         ),
@@ -276,13 +282,13 @@ def _make() -> dict[str, Representation]:
         description="modified Rodrigues parameters tan(theta/4) u",
         g=asarray(lambda t: np.tan(t / 4)),
         g_inverse=asarray(lambda s: 4 * np.arctan(np.clip(s, 0.0, 1.0))),
-        g_prime=asarray(lambda t: 0.25 / np.cos(t / 4) ** 2),
+        g_prime=asarray(lambda t: 0.25 / _square(np.cos(t / 4))),
         g_over_theta=asarray(
             lambda t: _series(
                 np.abs(t) < 1e-4, 0.25 + t * t / 192.0, lambda a: np.tan(a / 4) / a, t
             )
         ),
-        half_g_cot_half=asarray(lambda t: 0.25 * (1.0 - np.tan(t / 4) ** 2)),
+        half_g_cot_half=asarray(lambda t: 0.25 * (1.0 - _square(np.tan(t / 4)))),
         injectivity_radius=np.pi,
         image_radius=1.0,
         direct=_modified_rodrigues_direct,
