@@ -13,6 +13,7 @@ from pydrake.systems.primitives import FirstOrderTaylorApproximation
 
 from drake_consensus import analysis, experiments, graphs, laws, lie
 from drake_consensus.build import build_diagram
+from drake_consensus.cli import main
 from drake_consensus.edges import EdgeList
 from drake_consensus.montecarlo import derive_seed
 from drake_consensus.representations import REPRESENTATIONS
@@ -447,3 +448,19 @@ def test_linearization_experiment_finds_the_zero_crossing_at_pi_over_2(tmp_path)
         assert record["zero_crossing"] == pytest.approx(np.pi / 2, abs=1e-8)
         values = list(record["max_real_part_at"].values())
         assert values[0] < 0 < values[1] < values[2]
+
+
+def test_cli_linearize_text_output_dynamic_level_and_angle(capsys):
+    assert main(["linearize", "diagrams/dynamic_torque_relative_force.yaml"]) == 0
+    out = capsys.readouterr().out
+    assert "linearized at a consensus point with Drake's Linearize" in out
+    assert "verdict: stable" in out and "6 consensus directions projected out" in out
+    assert main(["linearize", "diagrams/fig2_second_relative_sin.yaml", "--at", "final"]) == 0
+    out = capsys.readouterr().out
+    assert "the state at the horizon" in out
+    argv = ["linearize", "diagrams/fig1_first_absolute.yaml", "--angle", "2.5", "--json"]
+    assert main(argv) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert payload["verdict"] == "unstable" and payload["rate"] < 0
+    assert main(["linearize", "diagrams/fig1_first_absolute.yaml", "--angle", "4"]) == 2
+    assert "angle must be in [0, pi]" in capsys.readouterr().err
