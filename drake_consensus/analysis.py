@@ -559,14 +559,17 @@ def linearize_closed_loop(loop: ClosedLoop, poses, velocities=None) -> Lineariza
 # -- points -----------------------------------------------------------------------------------
 
 
-def consensus_poses(realization: Realization, angle: float | None = None, *, level="kinematic"):
-    """A consensus point: every agent at agent 0's initial formation coordinate ``G~_0(0)``.
+def consensus_poses(
+    realization: Realization, angle: float | None = None, *, identity_rotation: bool = False
+):
+    """A consensus point: every agent at agent 1's (index 0) initial formation coordinate
+    ``G~_0(0)``.
 
     Returns the poses ``G_i = G~_c G_i*`` (``G_i = G~_c`` without formation). With ``angle``
     (rad, in [0, pi]) the common rotation is replaced by the rotation of that angle about the
-    axis of ``R~_0(0)`` (the z axis if it is the identity), keeping ``T~_0(0)``. On the
-    dynamic level with law (18) (``level="dynamic_absolute"``) the common rotation is the
-    identity: (18) steers every rotation to ``I``, its only rotational equilibrium.
+    axis of ``R~_0(0)`` (the z axis if it is the identity), keeping ``T~_0(0)``. With
+    ``identity_rotation`` the common rotation is ``I`` (what :func:`linearize_scenario` uses for
+    the torque law (18), which steers every rotation to ``I``, its only rotational equilibrium).
     """
     G_t = realization.formation_coordinates()[0].copy()
     R_c, T_c = G_t[:3, :3], G_t[:3, 3]
@@ -578,7 +581,7 @@ def consensus_poses(realization: Realization, angle: float | None = None, *, lev
         norm = np.linalg.norm(x)
         axis = x / norm if norm > 1e-12 else np.array([0.0, 0.0, 1.0])
         R_c = so3_exp(angle * axis)
-    if level == "dynamic_absolute":
+    if identity_rotation:
         R_c = np.eye(3)
     G_c = np.eye(4)
     G_c[:3, :3], G_c[:3, 3] = R_c, T_c
@@ -629,10 +632,8 @@ def linearize_scenario(
         if scenario.level == "dynamic":
             velocities = result.velocities[-1]
     else:
-        level = scenario.level
-        if level == "dynamic" and scenario.dynamic.law.rotation == "absolute":
-            level = "dynamic_absolute"
-        poses = consensus_poses(realization, angle, level=level)
+        law_18 = scenario.level == "dynamic" and scenario.dynamic.law.rotation == "absolute"
+        poses = consensus_poses(realization, angle, identity_rotation=law_18)
         if scenario.level == "dynamic":
             velocities = np.zeros((scenario.num_agents, 6))
     return linearize_closed_loop(loop, poses, velocities)
@@ -642,7 +643,7 @@ def linearize_scenario(
 
 
 def consensus_point_of(poses, formation=None) -> np.ndarray:
-    """The consensus point next to ``poses (n, 4, 4)``: every agent at agent 0's ``G~_0``.
+    """The consensus point next to ``poses (n, 4, 4)``: every agent at agent 1's ``G~_0``.
 
     ``G_i = G~_0 G_i*`` (``G_i = G_0`` without formation). For the relative laws every consensus
     point has the same linearization, so this is where a run's asymptotic rate is read.
@@ -775,9 +776,10 @@ def consensus_angle_sweep(
     scenario: Scenario, angles, *, realization=None, loop: ClosedLoop | None = None
 ) -> np.ndarray:
     """``max Re lambda`` (1/s) of the disagreement spectrum at the consensus points of
-    ``scenario`` whose common rotation has each angle of ``angles`` (rad; :func:`consensus_poses`:
-    about the axis of agent 0's initial ``R~_0``). The closed loop is built once (or ``loop``,
-    :func:`build_closed_loop` of the scenario and ``realization``, is reused)."""
+    ``scenario`` whose common rotation has each angle of ``angles`` (rad;
+    :func:`consensus_poses`: about the axis of agent 1's (index 0) initial ``R~_0``). The closed
+    loop is built once (or ``loop``, :func:`build_closed_loop` of the scenario and
+    ``realization``, is reused)."""
     if realization is None:
         realization = realize(scenario, warn=False)
     if loop is None:

@@ -332,10 +332,11 @@ def _add_linearize(subparsers):
             "Linearize the scenario's closed loop (fixed graph, continuous measurements) with "
             "Drake in the agents' body tangent coordinates and print the spectrum of the "
             "disagreement dynamics (consensus directions projected out), the rate -max Re "
-            "lambda and the verdict. At 'consensus' (default) every agent sits at agent 0's "
-            "initial formation coordinate G~_0(0) (with --angle: a rotation of that angle about "
-            "its axis); 'initial' and 'final' (after simulating the horizon) are generally not "
-            "equilibria: there the first-order Taylor approximation is used, and said."
+            "lambda and the verdict. At 'consensus' (default) every agent sits at agent 1's "
+            "(index 0) initial formation coordinate G~_0(0) (with --angle: a rotation of that "
+            "angle about its axis); 'initial' and 'final' (after simulating the horizon) are "
+            "generally not equilibria: there the first-order Taylor approximation is used, and "
+            "said."
         ),
     )
     _add_scenario(p)
