@@ -557,11 +557,12 @@ def _edges_for(A, num_agents: int, what: str, check: bool) -> EdgeList:
 
 
 def _poses(G, check: bool, name: str = "G") -> np.ndarray:
-    return check_pose_stack(G, name) if check else np.asarray(G, dtype=float)
+    """Checked poses, or (``check=False``) float64 / AutoDiffXd object arrays as they are."""
+    return check_pose_stack(G, name) if check else as_scalar_array(G)
 
 
 def _rotations(R, check: bool, name: str = "R") -> np.ndarray:
-    return check_rotation_stack(R, name) if check else np.asarray(R, dtype=float)
+    return check_rotation_stack(R, name) if check else as_scalar_array(R)
 
 
 def _pose_law(kind, rotation, translation, G, A, check):

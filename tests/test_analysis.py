@@ -464,3 +464,23 @@ def test_cli_linearize_text_output_dynamic_level_and_angle(capsys):
     assert payload["verdict"] == "unstable" and payload["rate"] < 0
     assert main(["linearize", "diagrams/fig1_first_absolute.yaml", "--angle", "4"]) == 2
     assert "angle must be in [0, pi]" in capsys.readouterr().err
+
+
+def _half_law_10(G, edges):
+    """A custom law written with the project's unchecked law functions (object arrays work)."""
+    return 0.5 * laws.first_law_relative(G, edges, check=False)
+
+
+@pytest.mark.parametrize("form", ["swarm", "per_agent"])
+def test_custom_law_linearizes_like_the_built_in_law_it_scales(form):
+    """A custom law that accepts AutoDiffXd arrays linearizes too: half law (10) has half its
+    tangent matrix (and half its rate) at the same consensus point."""
+    laws.register_law("half_law_10_for_analysis", _half_law_10)
+    custom = _scenario(
+        form=form, law=laws.LawSpec(kind="custom", function="half_law_10_for_analysis")
+    )
+    built_in = _scenario(form=form, law=laws.LawSpec(kind="first_relative"))
+    a = analysis.linearize_scenario(custom, "consensus")
+    b = analysis.linearize_scenario(built_in, "consensus")
+    np.testing.assert_allclose(a.A, 0.5 * b.A, atol=1e-12)
+    assert a.rate == pytest.approx(0.5 * b.rate, rel=1e-9)
