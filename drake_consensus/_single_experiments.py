@@ -429,7 +429,7 @@ def run_linearization(output_dir, *, quick=False, workers=1, diagrams_dir=None):
     disagreement spectrum (:func:`drake_consensus.analysis.consensus_angle_sweep`) against
     theta, and its zero crossing (bisection): consensus points outside ``B_{pi/2}(I)`` are
     unstable (the linearization of ``(R - R^T)^vee`` at ``R_c`` is ``tr(R_c) I - R_c^T``, whose
-    eigenvalue on the axis is ``2 cos theta``). Quick mode: 31 angles instead of 121.
+    eigenvalue on the axis is ``2 cos theta``). Quick mode: 31 angles instead of 61.
     """
     del workers
     folder = Path(output_dir) / "linearization"
@@ -441,7 +441,7 @@ def run_linearization(output_dir, *, quick=False, workers=1, diagrams_dir=None):
         "undirected cycle": _undirected_cycle(n),
         "complete graph": np.ones((n, n)),
     }
-    angles = np.linspace(0.0, np.pi - 1e-3, 31 if quick else 121)
+    angles = np.linspace(0.0, np.pi - 1e-3, 31 if quick else 61)
     curves, records = {}, []
     scenarios = {
         label: load_scenario(_LAW9_SCENARIO, {"graph.adjacency": A, "name": f"law9_{k}"})
