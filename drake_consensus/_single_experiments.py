@@ -80,7 +80,8 @@ def run_fig1(output_dir, *, quick: bool = False, workers: int = 1, diagrams_dir=
         scenario = load_experiment_scenario(f"fig1_{law}", diagrams_dir=diagrams_dir)
         result = simulate_quietly(scenario)
         figure = plot_formation_vs_consensus(
-            result, title=f"Fig. 1, {LAW_LABEL[law]}: consensus of G~ is the formation of G"
+            result,
+            title=rf"Fig. 1, {LAW_LABEL[law]}: consensus of $\tilde G$ is the formation of $G$",
         )
         report.files.append(save_figure(figure, folder / f"fig1_{law}.png"))
         report.files.append(result.save(folder / f"fig1_{law}.npz"))
@@ -121,7 +122,7 @@ def run_fig2(output_dir, *, quick=False, workers=1, diagrams_dir=None):
         result = simulate_quietly(load_experiment_scenario(name, diagrams_dir=diagrams_dir))
         report.files.append(result.save(folder / f"{name}.npz"))
         results.append(result)
-        titles.append(f"{label}, y = (R - R^T)^vee")
+        titles.append(rf"{label}, $y = (R - R^\top)^\vee$")
         final = float(result.max_geodesic_disagreement()[-1])
         initial_radius = float(result.max_angle()[0])
         report.add_row(

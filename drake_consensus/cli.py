@@ -428,7 +428,7 @@ def _check_output_file(path, flag: str, suffixes=None) -> pathlib.Path:
 
 def _check_workers(workers: int) -> None:
     if workers < 1:
-        raise _UsageError(f"--workers must be >= 1, got {workers}")
+        raise _UsageError(f"--workers must be an integer >= 1, got {workers}")
     cpus = os.cpu_count() or 1
     if workers > cpus:
         print(

@@ -305,7 +305,11 @@ def _run_montecarlo(kind: str, output_dir, quick, workers, diagrams_dir, runs, p
     figure = plot_campaign_evolution(
         curves,
         criterion.rotation_tolerance,
-        title=f"Monte Carlo, initial rotations {what}: evolution of the disagreement",
+        title=(
+            "Monte Carlo, initial rotations "
+            + ("Haar on SO(3)" if kind == "haar" else r"uniform on $B_{\pi/2}(I)$")
+            + ": evolution of the disagreement"
+        ),
     )
     report.files.append(save_figure(figure, folder / f"montecarlo_{kind}_evolution.png"))
     return report

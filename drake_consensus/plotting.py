@@ -22,7 +22,9 @@
 - :func:`save_figure`: write an image (PNG by default) at :data:`DPI`.
 
 Agents are numbered 1..n in legends, as in the paper (index 0 in the arrays is agent 1).
-Every function returns the ``matplotlib.figure.Figure``; nothing is shown.
+Every function returns the ``matplotlib.figure.Figure``; nothing is shown. Every figure is
+made by :func:`drake_consensus.style.new_figure` and follows its rules (``time t [s]``, units in
+brackets, ``agent k`` in one colour everywhere, mathtext, reference lines in the legend).
 """
 
 from __future__ import annotations
@@ -32,10 +34,18 @@ import pathlib
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from matplotlib import colormaps
-from matplotlib.figure import Figure
 
 from .results import SimulationResult
+from .style import (
+    LOG_FLOOR,
+    REFERENCE,
+    TIME_LABEL,
+    agent_color,
+    agent_label,
+    integer_ticks,
+    legend_outside,
+    new_figure,
+)
 
 __all__ = [
     "DPI",
@@ -58,8 +68,8 @@ __all__ = [
 _LINE_STYLES = ("-", "--", "-.", ":")
 """Per-agent line styles where curves of different agents may coincide."""
 
-_LOG_FLOOR = 1e-16
-"""Values below this are clipped before a log-scale plot (exact zeros, e.g. agent 1 itself)."""
+_LOG_FLOOR = LOG_FLOOR
+"""Values below this are clipped before a log-scale plot (:data:`style.LOG_FLOOR`)."""
 
 DPI = 120
 """Resolution of the images :func:`save_figure` writes (dots per inch)."""
@@ -70,17 +80,15 @@ OUTCOME_COLORS = {
     "stalled": "tab:orange",
     "slow": "tab:olive",
     "diverged": "tab:purple",
+    "timeout": "tab:brown",
     "other": "tab:gray",
     "error": "k",
 }
 """Colour of each Monte Carlo outcome (consensus, then the failure classes) in histograms."""
 
 
-def _figure(nrows, ncols, *, width=10.0, height=None):
-    height = height if height is not None else 2.8 * nrows + 0.6
-    fig = Figure(figsize=(width, height), layout="constrained")
-    axes = fig.subplots(nrows, ncols, squeeze=False)
-    return fig, axes
+def _figure(nrows, ncols, *, width=10.0, height=None, **subplots):
+    return new_figure(nrows, ncols, width=width, height=height, **subplots)
 
 
 def _check_result(result, name="result") -> SimulationResult:
@@ -94,16 +102,9 @@ def _agent_lines(ax, t, values, *, first: int = 0, log: bool = False, **kwargs):
     n = values.shape[1]
     for i in range(first, n):
         y = np.maximum(values[:, i], _LOG_FLOOR) if log else values[:, i]
-        ax.plot(t, y, label=f"agent {i + 1}", color=_agent_color(i, n), **kwargs)
+        ax.plot(t, y, label=agent_label(i), color=agent_color(i, n), **kwargs)
     if log:
         ax.set_yscale("log")
-
-
-def _agent_color(i: int, n: int):
-    """The same colour for agent i in every panel (tab10, or viridis beyond 10 agents)."""
-    if n <= 10:
-        return f"C{i}"
-    return colormaps["viridis"](i / max(1, n - 1))
 
 
 def _legend(fig, n):
@@ -161,7 +162,7 @@ def plot_formation_vs_consensus(result: SimulationResult, *, log: bool = True, t
     ax.set_ylabel(r"$(G_i)_{11}$")
     ax.set_title(r"upper-left entry of $G_i$")
     for ax in axes[1]:
-        ax.set_xlabel("time t [s]")
+        ax.set_xlabel(TIME_LABEL)
     for ax in axes.ravel():
         ax.grid(True, alpha=0.3)
     _legend(fig, n)
@@ -181,7 +182,7 @@ def plot_rotation_errors(results, titles=None, *, log: bool = True, suptitle=Non
     fig, axes = _figure(1, len(results), width=5.0 * len(results) + 0.5, height=3.8)
     for ax, result, title in zip(axes[0], results, titles, strict=True):
         _agent_lines(ax, result.times, result.rotation_error(), first=1, log=log)
-        ax.set_xlabel("time t [s]")
+        ax.set_xlabel(TIME_LABEL)
         ax.set_ylabel(r"$\|\tilde R_i - \tilde R_1\|_F$")
         ax.set_title(title)
         ax.grid(True, alpha=0.3)
@@ -237,7 +238,7 @@ def plot_sampled(result: SimulationResult, *, log: bool = True, title=None):
             ax.axvline(
                 tk, color="0.6", alpha=0.25, linewidth=0.6, label="graph switch" if k == 0 else None
             )
-        ax.set_xlabel("time t [s]")
+        ax.set_xlabel(TIME_LABEL)
         ax.grid(True, alpha=0.3)
     h = np.diff(result.sample_times[:2])
     period = f", sampled every {h[0]:g} s" if h.size else ""
@@ -268,7 +269,7 @@ def plot_translations(result: SimulationResult, *, log: bool = True, title=None)
     for ax in axes.ravel():
         ax.grid(True, alpha=0.3)
     for ax in axes[1]:
-        ax.set_xlabel("time t [s]")
+        ax.set_xlabel(TIME_LABEL)
     fig.suptitle(title if title is not None else _title(result))
     return fig
 
@@ -296,7 +297,7 @@ def plot_disagreement(result: SimulationResult, *, title=None):
         label=r"$\max_{i,j} \|G_i^{-1}G_j - G_i^{*-1}G_j^*\|_F$",
     )
     ax.set_yscale("log")
-    ax.set_xlabel("time t [s]")
+    ax.set_xlabel(TIME_LABEL)
     ax.set_ylabel("disagreement")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="small")
@@ -345,8 +346,7 @@ def plot_dynamic_consensus(results, titles=None, *, log: bool = True, suptitle=N
     """
     results, titles = _results_and_titles(results, titles)
     rows = len(results)
-    fig = Figure(figsize=(10.5, 3.0 * rows + 0.8), layout="constrained")
-    axes = fig.subplots(rows, 2, squeeze=False, sharex=True, sharey="col")
+    fig, axes = _figure(rows, 2, width=10.5, height=3.0 * rows + 0.8, sharex=True, sharey="col")
     for (left, right), result, title in zip(axes, results, titles, strict=True):
         tilde = result.formation is not None
         x_label = r"$|\tilde x_i - \tilde x_1|$ [rad]" if tilde else r"$|x_i - x_1|$ [rad]"
@@ -357,8 +357,8 @@ def plot_dynamic_consensus(results, titles=None, *, log: bool = True, suptitle=N
                 ax.plot(
                     result.times,
                     np.maximum(values[:, i], _LOG_FLOOR) if log else values[:, i],
-                    label=f"agent {i + 1}",
-                    color=_agent_color(i, n),
+                    label=agent_label(i),
+                    color=agent_color(i, n),
                     linestyle=_LINE_STYLES[(i - 1) % len(_LINE_STYLES)],
                 )
             if log:
@@ -370,11 +370,29 @@ def plot_dynamic_consensus(results, titles=None, *, log: bool = True, suptitle=N
         for ax in (left, right):
             ax.grid(True, alpha=0.3)
     for ax in axes[-1]:
-        ax.set_xlabel("time t [s]")
+        ax.set_xlabel(TIME_LABEL)
+        ax.set_xlim(0.0, _settled_time(results, log))
     _legend(fig, max(r.num_agents for r in results))
     if suptitle:
         fig.suptitle(suptitle)
     return fig
+
+
+def _settled_time(results, log: bool) -> float:
+    """The time axis' end: the horizon on log axes; on linear axes the time after which every
+    drawn disagreement stays below 1 % of its largest value (plus 20 %), so the panels show the
+    transient, not the flat tail."""
+    horizon = max(float(r.times[-1]) for r in results)
+    if log:
+        return horizon
+    settled = 0.0
+    for r in results:
+        for values in (r.axis_angle_error()[:, 1:], r.translation_error()[:, 1:]):
+            peak = float(np.nanmax(values)) if values.size else 0.0
+            above = np.flatnonzero((values > 0.01 * peak).any(axis=1)) if peak > 0 else []
+            if len(above):
+                settled = max(settled, float(r.times[min(above[-1] + 1, r.times.size - 1)]))
+    return min(horizon, 1.2 * settled) if settled > 0 else horizon
 
 
 def plot_velocities(result: SimulationResult, *, log: bool = False, title=None):
@@ -394,7 +412,7 @@ def plot_velocities(result: SimulationResult, *, log: bool = False, title=None):
     axes[0, 1].set_ylabel(r"$|v_i|$ [m/s]")
     axes[0, 1].set_title("body linear velocity")
     for ax in axes[0]:
-        ax.set_xlabel("time t [s]")
+        ax.set_xlabel(TIME_LABEL)
         ax.grid(True, alpha=0.3)
     _legend(fig, result.num_agents)
     fig.suptitle(title if title is not None else _title(result))
@@ -440,16 +458,18 @@ def plot_campaign_histograms(
             label=[f"{name} ({values.size})" for name, values in groups.items()],
         )
     if tolerance:
-        left.axvline(math.log10(tolerance), color="k", linestyle="--", label="tolerance")
-    left.set_xlabel(r"$\log_{10}$ final max geodesic disagreement of $\tilde R_i$ (rad)")
+        left.axvline(math.log10(tolerance), **REFERENCE, label=f"tolerance {tolerance:g} rad")
+    left.set_xlabel(r"$\log_{10}$ of the final $\max_{i,j} d(\tilde R_i, \tilde R_j)$ [rad]")
     left.set_ylabel("runs")
     if left.get_legend_handles_labels()[0]:
-        left.legend(loc="upper center", fontsize="small")
+        legend_outside(left)
     times = np.asarray(convergence_times, dtype=float)
     if times.size:
         right.hist(times, bins=30, color=OUTCOME_COLORS["consensus"])
-    right.set_xlabel("convergence time of the runs that reached consensus (s)")
+    right.set_xlabel("convergence time of the runs at consensus [s]")
     right.set_ylabel("runs")
+    for ax in (left, right):
+        integer_ticks(ax.yaxis)
     if title:
         fig.suptitle(title)
     return fig
@@ -489,12 +509,14 @@ def plot_campaign_evolution(
                 color=color,
                 label=f"{label}, {q} % quantile",
             )
+    if left.lines:
+        right.axhline(tolerance, **REFERENCE, label=f"tolerance {tolerance:g} rad")
     left.set_ylabel(f"fraction of runs with both disagreements < {tolerance:g}")
-    right.set_ylabel(r"max geodesic disagreement of $\tilde R_i$ (rad)")
+    right.set_ylabel(r"$\max_{i,j} d(\tilde R_i, \tilde R_j)$ [rad]")
     for ax, fontsize in ((left, 8), (right, 7)):
         if ax.lines:
             ax.legend(fontsize=fontsize)
-        ax.set_xlabel("time t [s]")
+        ax.set_xlabel(TIME_LABEL)
         ax.grid(True, alpha=0.3)
     if title:
         fig.suptitle(title)
@@ -512,8 +534,8 @@ def plot_counterexample(results, labels, *, title=None):
     ax = axes[0, 0]
     for result, label in zip(results, labels, strict=True):
         ax.semilogy(result.times, result.translation_disagreement(), label=label)
-    ax.set_xlabel("time t [s]")
-    ax.set_ylabel(r"$\max_{ij} \|T_i - T_j\|$ (m)")
+    ax.set_xlabel(TIME_LABEL)
+    ax.set_ylabel(r"$\max_{i,j} \|T_i - T_j\|$ [m]")
     ax.set_title(
         title
         if title is not None
@@ -545,12 +567,18 @@ def plot_exponential_rate(
             values = np.asarray(values, dtype=float)
             (line,) = ax.semilogy(times, np.maximum(values, _LOG_FLOOR), label=label)
             ax.semilogy(
-                times, values[0] * np.exp(-rate * times), ":", color=line.get_color(), linewidth=1
+                times,
+                values[0] * np.exp(-rate * times),
+                linestyle=REFERENCE["linestyle"],
+                linewidth=REFERENCE["linewidth"],
+                color=line.get_color(),
+                alpha=0.8,
+                label=rf"{label}: $e^{{-{rate:.3g}\,t}}$",
             )
         ax.set_ylim(*ylim)
-        ax.set_xlabel("time t [s]")
-        ax.set_ylabel("max geodesic disagreement (rad)")
-        ax.set_title(f"law (12), {name}: dotted exp(-g'(0) lambda_2 t)")
+        ax.set_xlabel(TIME_LABEL)
+        ax.set_ylabel(r"$\max_{i,j} d(R_i, R_j)$ [rad]")
+        ax.set_title(rf"law (12), {name}: dashed $e^{{-g'(0)\,\lambda_2 t}}$")
         ax.grid(True, alpha=0.3)
         if curves:
             ax.legend(fontsize=7)
@@ -571,11 +599,15 @@ def plot_spectrum(eigenvalues, *, title: str = "disagreement spectrum", toleranc
     if tolerance is not None:
         ax.axvspan(-tolerance, tolerance, color="tab:gray", alpha=0.2)
     unstable = z.real > 0
-    ax.plot(z.real[~unstable], z.imag[~unstable], "o", color="tab:blue", label="Re <= 0")
+    ax.plot(
+        z.real[~unstable], z.imag[~unstable], "o", color="tab:blue", label=r"$\mathrm{Re} \leq 0$"
+    )
     if unstable.any():
-        ax.plot(z.real[unstable], z.imag[unstable], "o", color="tab:red", label="Re > 0")
-    ax.set_xlabel("Re lambda [1/s]")
-    ax.set_ylabel("Im lambda [1/s]")
+        ax.plot(
+            z.real[unstable], z.imag[unstable], "o", color="tab:red", label=r"$\mathrm{Re} > 0$"
+        )
+    ax.set_xlabel(r"$\mathrm{Re}\,\lambda$ [1/s]")
+    ax.set_ylabel(r"$\mathrm{Im}\,\lambda$ [1/s]")
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
@@ -598,14 +630,12 @@ def plot_angle_sweep(
     ax = axes[0, 0]
     ax.axhline(0.0, color="k", linewidth=0.8)
     if critical is not None:
-        ax.axvline(
-            critical, color="tab:red", linestyle=":", linewidth=1.2, label=f"theta = {critical:.4g}"
-        )
+        ax.axvline(critical, **REFERENCE, label=rf"$\theta = {critical:.4g}$")
     styles = _LINE_STYLES * len(curves)
     for (label, values), style in zip(curves.items(), styles[: len(curves)], strict=True):
         ax.plot(angles, np.asarray(values, dtype=float), style, label=label)
-    ax.set_xlabel("consensus angle theta [rad]")
-    ax.set_ylabel("max Re lambda of the disagreement spectrum [1/s]")
+    ax.set_xlabel(r"consensus angle $\theta$ [rad]")
+    ax.set_ylabel(r"$\max\,\mathrm{Re}\,\lambda$ of the disagreement spectrum [1/s]")
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)

@@ -85,7 +85,10 @@ def test_draw_writes_into_the_current_folder_by_default(tmp_path, monkeypatch):
         (["montecarlo", str(FIG1), "-o", "{file}/mc"], "is a file, not a folder"),
         (["montecarlo", str(FIG1), "-o", "{tmp}/mc", "--store", "{tmp}"], "is a folder"),
         (["montecarlo", str(FIG1), "-o", "{tmp}/mc", "--confidence", "1.5"], "(0, 1), got 1.5"),
-        (["montecarlo", str(FIG1), "-o", "{tmp}/mc", "--workers", "0"], "--workers must be >= 1"),
+        (
+            ["montecarlo", str(FIG1), "-o", "{tmp}/mc", "--workers", "0"],
+            "--workers must be an integer >= 1",
+        ),
         (["reproduce", "-o", "{file}/r"], "is a file, not a folder"),
         (["draw", str(FIG1), "-o", "{file}/d.svg"], "is a file, not a folder"),
         (["draw", str(FIG1), "-o", "{tmp}/d.gif"], "unsupported format '.gif'"),

@@ -34,7 +34,7 @@ def test_campaign_histograms_stack_outcomes_in_their_colours(tmp_path):
     left, right = figure.axes
     labels = left.get_legend_handles_labels()[1]
     # the empty "slow" outcome is left out
-    assert labels == ["consensus (3)", "stalled_antipodal (1)", "tolerance"]
+    assert labels == ["consensus (3)", "stalled_antipodal (1)", "tolerance 0.001 rad"]
     assert left.lines[0].get_xdata()[0] == pytest.approx(-3.0)  # log10 of the tolerance
     assert sum(patch.get_height() for patch in right.patches) == 3  # one count per success
     assert figure.get_suptitle() == "3/4 runs"
@@ -51,7 +51,7 @@ def test_campaign_evolution_fraction_at_consensus(tmp_path):
     left, right = figure.axes
     (fraction,) = left.lines  # the empty campaign draws nothing
     np.testing.assert_array_equal(fraction.get_ydata(), np.where(times < 5.0, 0.0, 0.5))
-    assert len(right.lines) == 3  # the 50, 90 and 99 % quantiles
+    assert len(right.lines) == 4  # the 50, 90 and 99 % quantiles and the tolerance
     _saved(figure, tmp_path, "evolution.png")
 
 
@@ -71,7 +71,7 @@ def test_counterexample_and_exponential_rate_figures(tmp_path):
     left, right = figure.axes
     measured, predicted = left.lines
     np.testing.assert_allclose(predicted.get_ydata(), measured.get_ydata())  # exact exponential
-    assert predicted.get_color() == measured.get_color() and predicted.get_linestyle() == ":"
+    assert predicted.get_color() == measured.get_color() and predicted.get_linestyle() == "--"
     assert "axis_angle" in right.get_title() and not right.lines
     _saved(figure, tmp_path, "rates")
     with pytest.raises(ValueError, match="at least one panel"):

@@ -219,11 +219,12 @@ class CampaignSummary:
             lines.append(f"  {label:<42}{text}")
         return "\n".join(lines)
 
-    def plot(self, path) -> Path:
-        """Histograms of the final rotation disagreement and the convergence time (PNG/SVG/PDF).
+    def plot(self, path=None):
+        """Histograms of the final rotation disagreement and the convergence time.
 
-        Drawn by :func:`drake_consensus.plotting.plot_campaign_histograms`, written by
-        :func:`drake_consensus.plotting.save_figure`; returns the path written.
+        Drawn by :func:`drake_consensus.plotting.plot_campaign_histograms`. Without ``path``
+        the ``matplotlib`` Figure is returned (a notebook shows it); with a path (PNG/SVG/PDF)
+        it is written by :func:`drake_consensus.plotting.save_figure` and the path returned.
         """
         groups = {"consensus": [], **{name: [] for name in FAILURE_CLASSES}}
         for record in self.records:
@@ -241,7 +242,7 @@ class CampaignSummary:
                 f"[{100 * low:.1f} %, {100 * high:.1f} %]"
             ),
         )
-        return save_figure(figure, path)
+        return figure if path is None else save_figure(figure, path)
 
 
 def _describe(values: np.ndarray) -> dict[str, float | int | None]:
