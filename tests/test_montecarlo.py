@@ -617,7 +617,17 @@ def test_cli_interrupted_campaign_exits_130_and_keeps_the_runs(tmp_path, monkeyp
     )
     try:
         code = cli.main(
-            ["montecarlo", str(path), "--runs", "5", "--output", str(tmp_path), "--no-progress"]
+            [
+                "montecarlo",
+                str(path),
+                "--runs",
+                "5",
+                "--workers",
+                "1",  # the interrupting run function must run in this process
+                "--output",
+                str(tmp_path),
+                "--no-progress",
+            ]
         )
     finally:
         INTERRUPT_SEEDS.clear()
