@@ -22,11 +22,13 @@ time t at ``t + 0.5 / fps``: the nearest frame, exactly frame k for t = k / fps.
 
 from __future__ import annotations
 
+import html as html_text
+import logging
 import operator
 import pathlib
 
 import numpy as np
-from pydrake.geometry import Cylinder, Meshcat, Rgba, Sphere
+from pydrake.geometry import Cylinder, Meshcat, MeshcatAnimation, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
@@ -42,6 +44,7 @@ __all__ = [
     "animate_result",
     "default_meshcat",
     "frame_poses",
+    "quiet_meshcat",
 ]
 
 ROOT_PATH = "drake_consensus"
@@ -80,8 +83,24 @@ def default_meshcat() -> Meshcat:
     """
     global _DEFAULT_MESHCAT
     if _DEFAULT_MESHCAT is None:
-        _DEFAULT_MESHCAT = Meshcat()
+        _DEFAULT_MESHCAT = quiet_meshcat()
     return _DEFAULT_MESHCAT
+
+
+def quiet_meshcat(*args, **kwargs) -> Meshcat:
+    """``Meshcat(*args, **kwargs)`` without its "listening for connections" log line.
+
+    The offline animation needs a Meshcat instance but no browser connection, so the server's
+    address is not news; Drake logs through Python's ``logging`` logger ``"drake"``, whose level
+    is raised to WARNING for the constructor only.
+    """
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(max(level, logging.WARNING))
+    try:
+        return Meshcat(*args, **kwargs)
+    finally:
+        logger.setLevel(level)
 
 
 def _colour(i: int, alpha: float = 1.0) -> Rgba:
@@ -262,8 +281,12 @@ def animate_result(
                 2.0,
                 _colour(i, 0.7),
             )
-    centre = positions.reshape(-1, 3).mean(axis=0)
-    mc.SetCameraPose(centre + size * np.array([1.2, -1.6, 1.0]), centre)
+    low, high = positions.reshape(-1, 3).min(axis=0), positions.reshape(-1, 3).max(axis=0)
+    centre = 0.5 * (low + high)
+    # The bounding box of the whole motion fills most of the view (three.js' default 75 degree
+    # field of view): the camera at 0.9 box diagonals from its centre, from the front right.
+    direction = np.array([0.55, -0.7, 0.45]) / np.linalg.norm([0.55, -0.7, 0.45])
+    mc.SetCameraPose(centre + 0.9 * size * direction, centre)
 
     mc.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
     try:
@@ -273,13 +296,51 @@ def animate_result(
                 mc.SetTransform(agent, _rigid_transform(frames[k, i]), time_in_recording=t)
     finally:
         mc.StopRecording()
+    recording = mc.get_mutable_recording()
+    recording.set_autoplay(True)  # the page opens at t = 0 and plays, again and again
+    recording.set_loop_mode(MeshcatAnimation.LoopMode.kLoopRepeat)
     mc.PublishRecording()
-    html = mc.StaticHtml()
+    html = _with_overlay(mc.StaticHtml(), float(times[0]), n)
     if path is not None:
         path = pathlib.Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(html, encoding="utf-8")
     return html
+
+
+_OVERLAY = """
+<div id="drake-consensus-overlay" style="position: fixed; left: 12px; top: 12px; z-index: 10;
+  font: 14px sans-serif; background: rgba(255, 255, 255, 0.85); padding: 8px 10px;
+  border-radius: 4px; pointer-events: none">
+  <div id="drake-consensus-clock" style="font-weight: bold">t = {start:.2f} s</div>
+  <div style="margin: 4px 0 2px 0">sphere colour: agent; triad x, y, z: red, green, blue</div>
+  {legend}
+</div>
+<script>
+  (function () {{
+    const clock = document.getElementById("drake-consensus-clock");
+    setInterval(function () {{
+      const time = (typeof viewer !== "undefined" && viewer.animator) ? viewer.animator.time : 0;
+      clock.textContent = "t = " + ({start!r} + time).toFixed(2) + " s";
+    }}, 50);
+  }})();
+</script>
+"""
+
+
+def _with_overlay(page: str, start: float, n: int) -> str:
+    """``page`` with a fixed box showing the animation's time and which colour is which agent."""
+    items = []
+    for i in range(n):
+        r, g, b = (round(255 * c) for c in AGENT_COLOURS[i % len(AGENT_COLOURS)])
+        items.append(
+            f'<span style="white-space: nowrap; margin-right: 8px"><span style="display: '
+            f"inline-block; width: 10px; height: 10px; border-radius: 5px; background: "
+            f'rgb({r}, {g}, {b})"></span> {html_text.escape(f"agent {i + 1}")}</span>'
+        )
+    overlay = _OVERLAY.format(start=start, legend=" ".join(items))
+    index = page.rfind("</body>")
+    return page[:index] + overlay + page[index:] if index >= 0 else page + overlay
 
 
 class MeshcatTriads(LeafSystem):
