@@ -60,6 +60,7 @@ from drake_consensus.scenario import load_scenario, realize  # noqa: E402
 from drake_consensus.stopping import ensemble_disagreements  # noqa: E402
 
 DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
+ROWS = ("single", "ensemble", "early", "workers2", "dask", "cli")
 SCENARIOS = {
     "9": DIAGRAMS / "montecarlo_haar_first_absolute.yaml",
     "10": DIAGRAMS / "montecarlo_haar_first_relative.yaml",
@@ -209,6 +210,13 @@ def main(argv=None):
     parser.add_argument("--dask-runs", type=int, default=400)
     parser.add_argument("--laws", nargs="+", default=["9", "10"], choices=sorted(SCENARIOS))
     parser.add_argument("--no-cli", action="store_true")
+    parser.add_argument(
+        "--rows",
+        nargs="+",
+        default=list(ROWS),
+        choices=ROWS,
+        help="which rows besides the plain loop (default all)",
+    )
     args = parser.parse_args(argv)
     print(machine_info())
     print(", ".join(f"{name}={os.environ.get(name)}" for name in _BLAS_THREAD_VARIABLES))
@@ -236,15 +244,19 @@ def main(argv=None):
         wall, ok = plain_campaign(scenario, args.plain_runs, criterion)
         plain = wall / args.plain_runs
         add(law, "plain numpy + scipy RK45, 1 process", args.plain_runs, wall, ok, plain)
-        wall, ok = _timed_campaign(path, args.single_runs, workers=1, path="single")
-        add(law, "single path, 1 worker", args.single_runs, wall, ok, plain)
-        wall, ok = _timed_campaign(path, args.runs, workers=1, early_stop=False)
-        add(law, "ensemble, 1 worker, no early stop", args.runs, wall, ok, plain)
-        wall, ok = _timed_campaign(path, args.runs, workers=1)
-        add(law, "ensemble + early stop, 1 worker", args.runs, wall, ok, plain)
-        wall, ok = _timed_campaign(path, args.runs, workers=2)
-        add(law, "ensemble + early stop, 2 workers", args.runs, wall, ok, plain)
-        for n_workers in (1, 2):
+        if "single" in args.rows:
+            wall, ok = _timed_campaign(path, args.single_runs, workers=1, path="single")
+            add(law, "single path, 1 worker", args.single_runs, wall, ok, plain)
+        if "ensemble" in args.rows:
+            wall, ok = _timed_campaign(path, args.runs, workers=1, early_stop=False)
+            add(law, "ensemble, 1 worker, no early stop", args.runs, wall, ok, plain)
+        if "early" in args.rows:
+            wall, ok = _timed_campaign(path, args.runs, workers=1)
+            add(law, "ensemble + early stop, 1 worker", args.runs, wall, ok, plain)
+        if "workers2" in args.rows:
+            wall, ok = _timed_campaign(path, args.runs, workers=2)
+            add(law, "ensemble + early stop, 2 workers", args.runs, wall, ok, plain)
+        for n_workers in (1, 2) if "dask" in args.rows else ():
             with (
                 LocalCluster(
                     n_workers=n_workers,
@@ -257,7 +269,7 @@ def main(argv=None):
                 run_campaign(str(path), runs=1, progress=False, scheduler=client)  # warm up
                 wall, ok = _timed_campaign(path, args.dask_runs, scheduler=client)
             add(law, f"Dask LocalCluster, {n_workers} worker(s)", args.dask_runs, wall, ok, plain)
-        if not args.no_cli:
+        if "cli" in args.rows and not args.no_cli:
             wall = _cli(path, args.runs, 2)
             add(law, "CLI montecarlo --workers 2 (whole command)", args.runs, wall, None, plain)
     print()
