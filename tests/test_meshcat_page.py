@@ -1,0 +1,56 @@
+"""The offline Meshcat page: opens at t = 0 and plays, framed, with a clock and a legend, quiet.
+
+The page itself is checked in headless Chromium by scripts/check_meshcat_page.py (clock, frames,
+framing); here: what the page is made of and that the command prints no server line.
+"""
+
+import os
+import pathlib
+import re
+import subprocess
+import sys
+import warnings
+
+import pytest
+from pydrake.geometry import MeshcatAnimation
+
+from drake_consensus import visualization
+from drake_consensus.scenario import load_scenario
+from drake_consensus.simulation import simulate
+
+FIG1 = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "fig1_first_absolute.yaml"
+
+
+@pytest.fixture(scope="module")
+def result():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return simulate(load_scenario(FIG1, {"horizon": 1.0}))
+
+
+def test_the_page_plays_from_the_start_in_a_loop_with_clock_and_legend(result):
+    meshcat = visualization.default_meshcat()
+    html = visualization.animate_result(result, meshcat=meshcat)
+    recording = meshcat.get_mutable_recording()
+    assert recording.autoplay()
+    assert recording.loop_mode() == MeshcatAnimation.LoopMode.kLoopRepeat
+    assert re.search(r'id="drake-consensus-clock"[^>]*>t = 0\.00 s<', html)
+    assert "viewer.animator.time" in html
+    for i in range(1, result.num_agents + 1):
+        assert f"agent {i}</span>" in html
+    assert html.index("drake-consensus-overlay") < html.rindex("</body>")
+
+
+def test_run_with_meshcat_prints_no_server_line(tmp_path):
+    page = tmp_path / "anim.html"
+    argv = ["run", str(FIG1), "-o", str(tmp_path), "--horizon", "0.5", "--no-plots"]
+    completed = subprocess.run(
+        [sys.executable, "-m", "drake_consensus.cli", *argv, "--meshcat", str(page)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=dict(os.environ),
+    )
+    assert completed.returncode == 0, completed.stderr
+    assert "listening" not in (completed.stdout + completed.stderr).lower()
+    assert page.read_text().startswith("<!DOCTYPE html>") or "<html" in page.read_text()[:500]
