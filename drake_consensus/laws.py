@@ -61,6 +61,7 @@ from .layout import POSE_SIZE
 from .lie import cross, matvec, project_to_rotation
 from .representations import REPRESENTATIONS, Representation, get_representation
 from .scalars import (
+    OBJECT_DTYPE,
     as_scalar_array,
     empty_like_scalars,
     is_object_array,
@@ -230,7 +231,7 @@ def _vee_skew2(M):
     Equal to ``2 * lie.vee(M)`` bit for bit (scaling by 0.5 and 2 is exact), without its
     validation and stacking.
     """
-    out = empty_like_scalars((M.shape[0], 3), M)
+    out = np.empty((M.shape[0], 3), dtype=object if M.dtype is OBJECT_DTYPE else float)
     np.subtract(M[:, 2, 1], M[:, 1, 2], out=out[:, 0])
     np.subtract(M[:, 0, 2], M[:, 2, 0], out=out[:, 1])
     np.subtract(M[:, 1, 0], M[:, 0, 1], out=out[:, 2])
@@ -338,7 +339,8 @@ def _law_twists(
     y_c = None
     if kind == "first_absolute":
         # G - G^-1 per agent: rotation block R - R^T, translation T + R^T T
-        phi = empty_like_scalars((R_c.shape[0], 6), R_c, T_c)
+        ad = R_c.dtype is OBJECT_DTYPE or T_c.dtype is OBJECT_DTYPE
+        phi = np.empty((R_c.shape[0], 6), dtype=object if ad else float)
         phi[:, :3] = _vee_skew2(R_c)
         np.add(T_c, _tmatvec(R_c, T_c), out=phi[:, 3:])
         values = phi.take(s, axis=0)

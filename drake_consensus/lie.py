@@ -21,6 +21,7 @@ from ._checks import (
     check_trailing_shape,
 )
 from .scalars import (
+    OBJECT_DTYPE,
     as_scalar_array,
     empty_like_scalars,
     is_object_array,
@@ -267,7 +268,8 @@ def cross(a, b) -> np.ndarray:
     b = as_scalar_array(b)
     check_trailing_shape(a, (3,), "a")
     check_trailing_shape(b, (3,), "b")
-    out = empty_like_scalars(np.broadcast_shapes(a.shape, b.shape), a, b)
+    ad = a.dtype is OBJECT_DTYPE or b.dtype is OBJECT_DTYPE
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=object if ad else float)
     out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
     out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
     out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]

@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "OBJECT_DTYPE",
     "as_scalar_array",
     "empty_like_scalars",
     "is_object_array",
@@ -30,19 +31,30 @@ __all__ = [
 ]
 
 _OBJECT = np.dtype(object)
+_FLOAT = np.dtype(float)
+OBJECT_DTYPE = _OBJECT
+"""``np.dtype(object)``: hot paths allocate with ``dtype=object if a.dtype is OBJECT_DTYPE else
+float`` inline (a function call would cost more than the allocation)."""
+# Builtin dtypes are singletons, so ``dtype is _OBJECT`` is the fast, exact test (these helpers
+# sit on the hot path of every law evaluation: a few tens of nanoseconds each).
 
 
 def is_object_array(x) -> bool:
     """Whether ``x`` is a numpy array of Python objects (AutoDiffXd entries)."""
-    return isinstance(x, np.ndarray) and x.dtype == _OBJECT
+    return isinstance(x, np.ndarray) and x.dtype is _OBJECT
 
 
 def as_scalar_array(x) -> np.ndarray:
     """``x`` as a float64 array, or ``x`` itself if it is an object (AutoDiffXd) array.
 
-    For anything else this is exactly ``np.asarray(x, dtype=float)``.
+    For anything else this is exactly ``np.asarray(x, dtype=float)`` (which returns a float64
+    ndarray itself unchanged).
     """
-    if is_object_array(x):
+    if type(x) is np.ndarray:
+        dtype = x.dtype
+        if dtype is _FLOAT or dtype is _OBJECT:
+            return x
+    elif is_object_array(x):
         return x
     return np.asarray(x, dtype=float)
 
@@ -50,23 +62,26 @@ def as_scalar_array(x) -> np.ndarray:
 def scalar_dtype(*arrays) -> np.dtype:
     """``object`` if any of ``arrays`` is an object array, else float64."""
     for a in arrays:
-        if is_object_array(a):
+        if isinstance(a, np.ndarray) and a.dtype is _OBJECT:
             return _OBJECT
-    return np.dtype(float)
+    return _FLOAT
 
 
 def empty_like_scalars(shape, *arrays) -> np.ndarray:
     """``np.empty(shape)`` of :func:`scalar_dtype` of ``arrays`` (float64 for float inputs)."""
-    return np.empty(shape, dtype=scalar_dtype(*arrays))
+    for a in arrays:
+        if isinstance(a, np.ndarray) and a.dtype is _OBJECT:
+            return np.empty(shape, dtype=_OBJECT)
+    return np.empty(shape)
 
 
 def zeros_like_scalars(shape, *arrays) -> np.ndarray:
     """``np.zeros(shape)`` of :func:`scalar_dtype` of ``arrays`` (object zeros are float 0.0)."""
-    dtype = scalar_dtype(*arrays)
-    if dtype == _OBJECT:
-        out = np.empty(shape, dtype=_OBJECT)
-        out.fill(0.0)
-        return out
+    for a in arrays:
+        if isinstance(a, np.ndarray) and a.dtype is _OBJECT:
+            out = np.empty(shape, dtype=_OBJECT)
+            out.fill(0.0)
+            return out
     return np.zeros(shape)
 
 

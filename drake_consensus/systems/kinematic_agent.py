@@ -32,7 +32,7 @@ from .. import lie
 from .._checks import check_nonnegative, check_poses, check_positive, check_shape
 from ..instants import INSTANT_TOLERANCE, instant_index, instant_time
 from ..layout import POSE_SIZE, TWIST_SIZE, pack_poses, unpack_poses
-from ..scalars import empty_like_scalars, value_array
+from ..scalars import OBJECT_DTYPE, value_array
 from .scalar_types import SCALAR_TYPES
 
 __all__ = [
@@ -120,7 +120,7 @@ def poses_from_kinematic_state(x: np.ndarray) -> np.ndarray:
     t *= _ROT_SIGN
     s = t[:, 0:10] + t[:, 10:20]
     s += t[:, 20:30] + t[:, 30:40]
-    out = empty_like_scalars((n, POSE_SIZE), x)
+    out = np.empty((n, POSE_SIZE), dtype=object if x.dtype is OBJECT_DTYPE else float)
     np.divide(s[:, :9], s[:, 9:], out=out[:, :9])
     out[:, 9:] = x[:, 4:]
     return out
@@ -147,7 +147,8 @@ def kinematic_state_derivative(
     n = q.shape[0]
     if poses is None:
         poses = poses_from_kinematic_state(x)
-    out = empty_like_scalars((n, STATE_SIZE), x, xi, poses)
+    ad = x.dtype is OBJECT_DTYPE or xi.dtype is OBJECT_DTYPE or poses.dtype is OBJECT_DTYPE
+    out = np.empty((n, STATE_SIZE), dtype=object if ad else float)
     t = q.take(_DQ_J, axis=1)
     t *= xi.take(_DQ_L, axis=1)
     t *= _DQ_SIGN
