@@ -354,3 +354,21 @@ def test_ensemble_disagreements_of_a_single_agent_are_zero():
     rotation, translation = ensemble_disagreements(rows, 2)
     np.testing.assert_array_equal(rotation, [0.0, 0.0])
     np.testing.assert_array_equal(translation, [0.0, 0.0])
+
+
+def test_ensemble_runs_are_as_accurate_as_single_runs_against_a_tight_reference():
+    # Every accepted ensemble step passes every run's own error test (docs/early_stop.md):
+    # against a reference at accuracy 1e-9, the ensemble's error stays at the size of the
+    # accuracy (1e-6), like the single runs'.
+    scenario = _scenario(horizon=4.0)
+    scenarios = _runs(scenario, 2)
+    worst_ensemble = worst_single = 0.0
+    for s, run in zip(scenarios, simulate_ensemble(scenarios), strict=True):
+        tight = dataclasses.replace(s, integrator=dataclasses.replace(s.integrator, accuracy=1e-9))
+        reference = simulate(tight).max_geodesic_disagreement()
+        single = simulate(s).max_geodesic_disagreement()
+        worst_ensemble = max(worst_ensemble, np.abs(run.rotation - reference).max())
+        worst_single = max(worst_single, np.abs(single - reference).max())
+    print(f"max error: ensemble {worst_ensemble:.2e} rad, single runs {worst_single:.2e} rad")
+    assert worst_ensemble < 1e-5 and worst_single < 1e-5
+    assert worst_ensemble <= 3 * worst_single
