@@ -107,7 +107,7 @@ KERNEL_TOLERANCE = 1e-6
 """A consensus direction ``c`` is projected out when ``|A_t c| <= 1e-6 max(1, max |A_t|)`` (exactly
 zero at a consensus point; of the size of the remaining disagreement near one)."""
 EQUILIBRIUM_TOLERANCE = 1e-9
-"""``max |f0|`` (tangent coordinates, 1/s units of the state) below which the point counts as an
+"""``max |dx/dt|`` of the closed loop's state at the point below which it counts as an
 equilibrium and Drake's ``Linearize`` is used (else ``FirstOrderTaylorApproximation``)."""
 
 _HINTS = {
@@ -511,10 +511,10 @@ def linearize_closed_loop(loop: ClosedLoop, poses, velocities=None) -> Lineariza
 
     At an equilibrium (``max |f0| <= EQUILIBRIUM_TOLERANCE``) Drake's ``Linearize``, elsewhere
     ``FirstOrderTaylorApproximation`` (its ``A`` and the drift ``f0`` are reported). The loop's
-    blocks are checked (:func:`check_linearizable`) and converted to AutoDiffXd first.
+    blocks are checked first (:func:`check_linearizable`); a block that does not convert to
+    AutoDiffXd is a ValueError naming it.
     """
     check_linearizable(loop.diagram)
-    _check_convertible(loop.diagram)
     context = loop.diagram.CreateDefaultContext()
     loop.set_state(context, poses, velocities)
     f = loop.diagram.EvalTimeDerivatives(context).CopyToVector()
@@ -524,14 +524,21 @@ def linearize_closed_loop(loop: ClosedLoop, poses, velocities=None) -> Lineariza
         input_port_index=InputPortSelection.kNoInput,
         output_port_index=OutputPortSelection.kNoOutput,
     )
-    if np.abs(f).max(initial=0.0) <= EQUILIBRIUM_TOLERANCE:
-        linear = Linearize(
-            loop.diagram, context, equilibrium_check_tolerance=EQUILIBRIUM_TOLERANCE, **selection
-        )
-        method = "Linearize"
-    else:
-        linear = FirstOrderTaylorApproximation(loop.diagram, context, **selection)
-        method = "FirstOrderTaylorApproximation"
+    try:
+        if np.abs(f).max(initial=0.0) <= EQUILIBRIUM_TOLERANCE:
+            linear = Linearize(
+                loop.diagram,
+                context,
+                equilibrium_check_tolerance=EQUILIBRIUM_TOLERANCE,
+                **selection,
+            )
+            method = "Linearize"
+        else:
+            linear = FirstOrderTaylorApproximation(loop.diagram, context, **selection)
+            method = "FirstOrderTaylorApproximation"
+    except RuntimeError:
+        _check_convertible(loop.diagram)  # names the block that does not convert, if one
+        raise
     A_t = E_plus @ linear.A() @ E
     n, m = loop.num_agents, loop.tangent_size
     C = _consensus_directions(n, m, loop.formation)

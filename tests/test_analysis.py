@@ -8,7 +8,12 @@ import warnings
 
 import numpy as np
 import pytest
-from pydrake.systems.framework import InputPortSelection, OutputPortSelection
+from pydrake.systems.framework import (
+    DiagramBuilder,
+    InputPortSelection,
+    LeafSystem,
+    OutputPortSelection,
+)
 from pydrake.systems.primitives import FirstOrderTaylorApproximation
 
 from drake_consensus import analysis, experiments, graphs, laws, lie
@@ -18,6 +23,7 @@ from drake_consensus.edges import EdgeList
 from drake_consensus.montecarlo import derive_seed
 from drake_consensus.representations import REPRESENTATIONS
 from drake_consensus.scenario import ScenarioWarning, load_scenario, realize
+from drake_consensus.systems import KinematicAgent
 from drake_consensus.systems.kinematic_agent import (
     kinematic_state_derivative,
     poses_from_kinematic_state,
@@ -484,3 +490,27 @@ def test_custom_law_linearizes_like_the_built_in_law_it_scales(form):
     b = analysis.linearize_scenario(built_in, "consensus")
     np.testing.assert_allclose(a.A, 0.5 * b.A, atol=1e-12)
     assert a.rate == pytest.approx(0.5 * b.rate, rel=1e-9)
+
+
+class _ZeroTwist(LeafSystem):
+    """A plain (float-only) LeafSystem: no scalar conversion."""
+
+    def __init__(self):
+        super().__init__()
+        self.DeclareVectorOutputPort(
+            "twist", 6, lambda context, output: output.SetFromVector(np.zeros(6))
+        )
+
+
+def test_a_block_without_scalar_conversion_is_named():
+    builder = DiagramBuilder()
+    agent = builder.AddSystem(KinematicAgent())
+    agent.set_name("agent_0")
+    zero = builder.AddSystem(_ZeroTwist())
+    zero.set_name("zero")
+    builder.Connect(zero.get_output_port(0), agent.get_twist_input_port())
+    loop = analysis.ClosedLoop(
+        builder.Build(), "kinematic", [agent], np.ones((1, 1)), None, laws.LawSpec()
+    )
+    with pytest.raises(ValueError, match=r"zero \(_ZeroTwist\) does not convert to AutoDiffXd"):
+        analysis.linearize_closed_loop(loop, np.eye(4)[None])
