@@ -48,6 +48,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from pydrake.geometry import Cylinder, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import MultibodyPlant
@@ -81,6 +82,7 @@ from .systems.sparse_topology import SparseSwarmConsensusController, SparseSwitc
 from .systems.swarm import KinematicSwarm, SampledKinematicSwarm, SwarmConsensusController
 from .systems.switching_topology import SwitchingTopology
 from .systems.torque_force_controller import TorqueForceController
+from .visualization import AGENT_COLOURS
 
 __all__ = [
     "AddConsensusControllers",
@@ -330,12 +332,39 @@ class MultibodyAgents:
             self.plant.SetFreeBodySpatialVelocity(context, body, V)
 
 
+_TRIAD = (
+    # axis, rotation taking a cylinder's z axis onto it, colour
+    ("x", RotationMatrix.MakeYRotation(np.pi / 2), (1.0, 0.0, 0.0, 1.0)),
+    ("y", RotationMatrix.MakeXRotation(-np.pi / 2), (0.0, 1.0, 0.0, 1.0)),
+    ("z", RotationMatrix(), (0.0, 0.0, 1.0, 1.0)),
+)
+
+
+def _register_triad(plant, body, index: int, length: float = 0.2) -> None:
+    """Visual geometry of one body: an RGB triad of its frame and a sphere in agent colour."""
+    for axis, R, rgba in _TRIAD:
+        X = RigidTransform(R, R.multiply([0.0, 0.0, length / 2.0]))
+        shape = Cylinder(length / 20.0, length)
+        plant.RegisterVisualGeometry(body, X, shape, f"{body.name()}_{axis}", rgba)
+    r, g, b = AGENT_COLOURS[index % len(AGENT_COLOURS)]
+    plant.RegisterVisualGeometry(
+        body, RigidTransform(), Sphere(length / 8.0), f"{body.name()}_sphere", [r, g, b, 1.0]
+    )
+
+
 def _rotational_inertia(J):
     return RotationalInertia(J[0, 0], J[1, 1], J[2, 2], J[0, 1], J[0, 2], J[1, 2])
 
 
 def AddMultibodyAgents(
-    *, builder, inertias, masses, initial_poses=None, initial_velocities=None, name="agent"
+    *,
+    builder,
+    inertias,
+    masses,
+    initial_poses=None,
+    initial_velocities=None,
+    name="agent",
+    scene_graph=None,
 ) -> MultibodyAgents:
     """Add a continuous MultibodyPlant with n free bodies and its bus adapters to ``builder``.
 
@@ -355,6 +384,10 @@ def AddMultibodyAgents(
             MultibodyPlant has no default velocities: call
             ``handle.SetInitialState(root_context)`` before simulating.
         name: body names are ``f"{name}_{i}"``.
+        scene_graph: optional ``SceneGraph`` of the same builder: each body then gets visual
+            geometry only (an RGB triad of its frame, x red, y green, z blue, 0.2 m, and a
+            sphere in the agent's colour), so Drake's ``MeshcatVisualizer`` can draw the plant;
+            the dynamics are unchanged (no collision geometry, no contact).
 
     Returns:
         The :class:`MultibodyAgents` handle. Connect ``handle.get_wrenches_input_port()`` to
@@ -371,8 +404,17 @@ def AddMultibodyAgents(
             float(m[i]), np.zeros(3), _rotational_inertia(J[i])
         )
         bodies.append(plant.AddRigidBody(f"{name}_{i}", inertia))
+    if scene_graph is not None:
+        plant.RegisterAsSourceForSceneGraph(scene_graph)
+        for i, body in enumerate(bodies):
+            _register_triad(plant, body, i)
     plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
     plant.Finalize()
+    if scene_graph is not None:
+        builder.Connect(
+            plant.get_geometry_pose_output_port(),
+            scene_graph.get_source_pose_port(plant.get_source_id()),
+        )
     set_default = (
         getattr(plant, "SetDefaultFloatingBaseBodyPose", None) or plant.SetDefaultFreeBodyPose
     )

@@ -11,14 +11,18 @@ import subprocess
 import sys
 import warnings
 
+import numpy as np
 import pytest
-from pydrake.geometry import MeshcatAnimation
+from pydrake.geometry import MeshcatAnimation, SceneGraph
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
 
-from drake_consensus import visualization
-from drake_consensus.scenario import load_scenario
+from drake_consensus import builders, visualization
+from drake_consensus.scenario import load_scenario, realize
 from drake_consensus.simulation import simulate
 
-FIG1 = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "fig1_first_absolute.yaml"
+DIAGRAMS = pathlib.Path(__file__).resolve().parents[1] / "diagrams"
+FIG1 = DIAGRAMS / "fig1_first_absolute.yaml"
 
 
 @pytest.fixture(scope="module")
@@ -54,3 +58,45 @@ def test_run_with_meshcat_prints_no_server_line(tmp_path):
     assert completed.returncode == 0, completed.stderr
     assert "listening" not in (completed.stdout + completed.stderr).lower()
     assert page.read_text().startswith("<!DOCTYPE html>") or "<html" in page.read_text()[:500]
+
+
+def _multibody_state(with_scene_graph: bool):
+    scenario = load_scenario(DIAGRAMS / "dynamic_multibody_plant.yaml")
+    realization = realize(scenario, warn=False)
+    builder = DiagramBuilder()
+    scene_graph = builder.AddSystem(SceneGraph()) if with_scene_graph else None
+    agents = builders.AddMultibodyAgents(
+        builder=builder,
+        inertias=realization.inertias,
+        masses=realization.masses,
+        initial_poses=realization.initial_poses,
+        initial_velocities=realization.initial_velocities,
+        scene_graph=scene_graph,
+    )
+    controllers = builders.AddTorqueForceControllers(
+        builder=builder,
+        adjacency=realization.initial_adjacency,
+        law=scenario.dynamic.law,
+        inertias=realization.inertias,
+        masses=realization.masses,
+        formation=realization.formation,
+        poses_port=agents.get_poses_output_port(),
+        velocities_port=agents.get_velocities_output_port(),
+    )
+    wrenches = builders.AddWrenchBus(builder=builder, controllers=controllers)
+    builder.Connect(wrenches.get_output_port(0), agents.get_wrenches_input_port())
+    simulator = Simulator(builder.Build())
+    agents.SetInitialState(simulator.get_mutable_context())
+    simulator.AdvanceTo(0.5)
+    state = simulator.get_context().get_continuous_state_vector().CopyToVector()
+    return state, agents.plant, scene_graph
+
+
+def test_multibody_agents_with_a_scene_graph_have_visual_geometry_and_the_same_dynamics():
+    plain, _, _ = _multibody_state(False)
+    drawn, plant, scene_graph = _multibody_state(True)
+    np.testing.assert_array_equal(plain, drawn)
+    inspector = scene_graph.model_inspector()
+    agents = plant.num_bodies() - 1  # the world body has no geometry
+    assert inspector.num_geometries() == 4 * agents  # three triad cylinders and a sphere each
+    assert plant.num_collision_geometries() == 0

@@ -60,6 +60,7 @@ def test_notebooks_exist_without_outputs():
         "05_representations",
         "06_your_own_law",
         "07_linearization",
+        "08_live_meshcat",
     ]
     for path in NOTEBOOKS:
         book = nbformat.read(path, as_version=4)
