@@ -19,14 +19,11 @@ Workers must import the same ``drake_consensus`` (install it in the workers' env
 
 from __future__ import annotations
 
+import importlib
+import sys
 from collections.abc import Callable, Sequence
 
 from ._ensemble import plan_chunks
-
-try:
-    from distributed import Client, as_completed
-except ImportError:  # optional: only campaigns with scheduler= need it
-    Client = as_completed = None
 
 CONNECT_TIMEOUT = 30.0
 """Seconds to wait for the scheduler when connecting by address."""
@@ -35,21 +32,34 @@ SINGLE_PATH_CHUNK = 10
 """Runs per Dask task on the single path (one task per run would cost a round trip per run)."""
 
 
+def _distributed():
+    """The ``distributed`` module, imported on first use.
+
+    Not imported with this module on purpose: it is optional (the ``dask`` extra) and its import
+    costs 0.2-0.5 s in every process that loads ``drake_consensus.montecarlo`` (each spawned
+    worker, each command), while only campaigns with ``scheduler=`` use it.
+    """
+    try:
+        return importlib.import_module("distributed")
+    except ImportError as error:
+        raise ValueError(
+            "a campaign with scheduler= needs the 'distributed' package: pip install "
+            "distributed (or pip install 'drake_consensus[dask]')"
+        ) from error
+
+
 def is_client(value) -> bool:
-    """True if ``value`` is a ``distributed.Client`` (False when distributed is missing)."""
-    return Client is not None and isinstance(value, Client)
+    """True if ``value`` is a ``distributed.Client`` (without importing distributed)."""
+    module = sys.modules.get("distributed")
+    return module is not None and isinstance(value, module.Client)
 
 
 def _connect(scheduler):
-    if Client is None:
-        raise ValueError(
-            f"scheduler={scheduler!r} needs the 'distributed' package: pip install distributed "
-            "(or pip install 'drake_consensus[dask]')"
-        )
     if is_client(scheduler):
         return scheduler, False
+    distributed = _distributed()
     try:
-        return Client(scheduler, timeout=CONNECT_TIMEOUT), True
+        return distributed.Client(scheduler, timeout=CONNECT_TIMEOUT), True
     except OSError as error:
         raise ValueError(
             f"cannot reach the Dask scheduler at {scheduler!r} within {CONNECT_TIMEOUT:g} s "
@@ -74,6 +84,7 @@ def dispatch_dask(
     if not pending:
         return
     client, owned = _connect(scheduler)
+    as_completed = _distributed().as_completed
     try:
         if context.path == "ensemble":
             chunks = plan_chunks(pending, chunk_size)
