@@ -102,7 +102,10 @@ def _agent_lines(ax, t, values, *, first: int = 0, log: bool = False, **kwargs):
     n = values.shape[1]
     for i in range(first, n):
         y = np.maximum(values[:, i], _LOG_FLOOR) if log else values[:, i]
-        ax.plot(t, y, label=agent_label(i), color=agent_color(i, n), **kwargs)
+        style = dict(kwargs)
+        if log and first:  # disagreements of agents whose curves may coincide: line styles
+            style.setdefault("linestyle", _LINE_STYLES[(i - first) % len(_LINE_STYLES)])
+        ax.plot(t, y, label=agent_label(i), color=agent_color(i, n), **style)
     if log:
         ax.set_yscale("log")
 

@@ -1,5 +1,6 @@
 """Block diagrams: deterministic Graphviz text, short class names, the committed SVGs."""
 
+import importlib.metadata
 import pathlib
 import re
 import shutil
@@ -42,17 +43,39 @@ def test_the_graphviz_text_is_the_same_however_many_systems_were_built_before():
     assert edges == sorted(edges, key=lambda e: [int(x) for x in re.findall(r"\d+", e)])
 
 
+def _rendered_with() -> str:
+    """The Drake version the committed SVGs were rendered with (diagrams/RENDERED_WITH)."""
+    return (DIAGRAMS / "RENDERED_WITH").read_text().split()[1]
+
+
 def test_committed_diagram_svgs_are_what_the_code_renders(tmp_path):
+    """Exact with the same Drake and Graphviz; the structure with another Graphviz; with
+    another Drake (whose MultibodyPlant may have other ports) the systems and their names."""
     assert shutil.which("dot"), "graphviz's dot is required (apt-get install graphviz)"
     version = subprocess.run(["dot", "-V"], capture_output=True, text=True).stderr
+    same_drake = importlib.metadata.version("drake") == _rendered_with()
     stale = []
     for path in SCENARIOS:
         committed = path.with_suffix(".svg").read_text()
         rendered = drawing.render(_dot_text(path), tmp_path / f"{path.stem}.svg").read_text()
-        same_dot = GENERATOR.search(committed).group(1) in version
-        if (committed != rendered) if same_dot else (_structure(committed) != _structure(rendered)):
+        if not same_drake:
+            same = _systems(committed) == _systems(rendered)
+        elif GENERATOR.search(committed).group(1) in version:
+            same = committed == rendered
+        else:
+            same = _structure(committed) == _structure(rendered)
+        if not same:
             stale.append(path.with_suffix(".svg").name)
-    assert not stale, f"re-render with: drake-consensus draw diagrams/X.yaml -o diagrams/ ({stale})"
+    assert not stale, (
+        f"re-render with: drake-consensus draw diagrams/X.yaml -o diagrams/ ({stale}) and "
+        "update diagrams/RENDERED_WITH"
+    )
+
+
+def _systems(svg: str) -> list[str]:
+    return re.findall(r">(name=[^<]+)</text>", svg) + re.findall(
+        r"font-weight=\"bold\"[^>]*>([^<]+)<", svg
+    )
 
 
 def test_diagram_svg_fits_a_notebook_cell():
