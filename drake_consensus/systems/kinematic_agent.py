@@ -40,6 +40,7 @@ __all__ = [
     "KinematicAgent",
     "KinematicAgent_",
     "SampledKinematicAgent",
+    "SampledKinematics",
     "instant_poses",
     "kinematic_state_derivative",
     "poses_from_kinematic_state",
@@ -335,7 +336,102 @@ KinematicAgent = KinematicAgent_[None]
 KinematicAgent.__doc__ = KinematicAgent_[float].__doc__
 
 
-class SampledKinematicAgent(LeafSystem):
+class SampledKinematics(LeafSystem):
+    """Exact sampled-data kinematics of ``n`` agents, each holding the twist of each sample.
+
+    The one implementation of :class:`SampledKinematicAgent` (``n = 1``, ports ``twist``,
+    ``pose``, ``held_twist``) and ``swarm.SampledKinematicSwarm`` (all agents, ports
+    ``twists``, ``poses``, ``held_twists``), so both forms compute the same rows bit for bit.
+
+    Ports, in this order: input ``names[0]`` (6 n), the body twists ``[omega_i; v_i]`` (body
+    frame, rad/s, m/s), read only at the sample instants ``t_k = offset + k h``; output
+    ``names[1]`` (12 n), the poses ``G_i(t)`` packed as ``[R_i.ravel(), T_i]``, the exact
+    solution :func:`sampled_kinematic_poses` (depends on state and time, not on the input);
+    output ``names[2]`` (6 n), the twists held since the last sample (zero before it).
+
+    State (discrete): group 0 the poses ``G_i[k]`` at the last sample (12 n), group 1 the held
+    twists ``xi_i[k]`` (6 n), group 2 the index ``k`` of that sample (-1: none yet; then the
+    poses are ``initial_poses`` for all t). The periodic update at ``t_k`` stores ``G_i[k]``
+    (the output at ``t_k``) and latches the twist input at ``t_k``, with the rotation blocks
+    projected onto SO(3) (:func:`instant_poses`).
+
+    Args:
+        period: the sample period ``h`` > 0 (s).
+        initial_poses: ``(n, 4, 4)`` poses ``G_i[0]`` in SE(3), n >= 1 (checked by the caller).
+        offset: the first sample time (s), >= 0.
+        names: the names of the twist input, the pose output and the held-twist output.
+    """
+
+    def __init__(self, *, period: float, initial_poses: np.ndarray, offset: float, names):
+        super().__init__()
+        self._period = check_positive(period, "period")
+        self._offset = check_nonnegative(offset, "offset")
+        twist_name, pose_name, held_name = names
+        self.num_agents = n = initial_poses.shape[0]
+        self._pose_index = self.DeclareDiscreteState(pack_poses(initial_poses))
+        self._twist_index = self.DeclareDiscreteState(TWIST_SIZE * n)
+        self._sample_index = self.DeclareDiscreteState(BasicVector([-1.0]))
+        self._twist_port = self.DeclareVectorInputPort(name=twist_name, size=TWIST_SIZE * n)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=self._period, offset_sec=self._offset, update=self._Latch
+        )
+        self._pose_port = self.DeclareVectorOutputPort(
+            name=pose_name,
+            size=POSE_SIZE * n,
+            calc=self._CalcPoses,
+            prerequisites_of_calc={self.time_ticket(), self.xd_ticket()},
+        )
+        self._held_twist_port = self.DeclareStateOutputPort(held_name, self._twist_index)
+
+    @property
+    def period(self) -> float:
+        """The sample period ``h`` (s)."""
+        return self._period
+
+    def SetPoses(self, context, poses) -> None:
+        """Hold ``poses (n, 4, 4)`` (checked: SE(3)) in ``context`` until the next sample.
+
+        Clears the held twists and the sample index: the next sample starts from ``poses``.
+        """
+        G = check_poses(poses, "poses")
+        if G.shape != (self.num_agents, 4, 4):
+            raise ValueError(
+                f"poses must have shape ({self.num_agents}, 4, 4) for this system, got {G.shape}"
+            )
+        context.SetDiscreteState(int(self._pose_index), pack_poses(G))
+        context.SetDiscreteState(int(self._twist_index), np.zeros(TWIST_SIZE * self.num_agents))
+        context.SetDiscreteState(int(self._sample_index), [-1.0])
+
+    def GetPoses(self, context) -> np.ndarray:
+        """The poses ``(n, 4, 4)`` at the time of this system's ``context`` (the pose output)."""
+        return unpack_poses(self._pose_port.Eval(context), self.num_agents)
+
+    def _held(self, context):
+        n = self.num_agents
+        G = unpack_poses(context.get_discrete_state(self._pose_index).value(), n)
+        xi = context.get_discrete_state(self._twist_index).value().reshape(n, TWIST_SIZE)
+        k = round(float(context.get_discrete_state(self._sample_index).value()[0]))
+        return G, xi, k
+
+    def _CalcPoses(self, context, output) -> None:
+        G, xi, k = self._held(context)
+        t = context.get_time()
+        output.SetFromVector(
+            pack_poses(sampled_kinematic_poses(G, xi, k, t, self._period, self._offset))
+        )
+
+    def _Latch(self, context, discrete_state) -> None:
+        G, xi, held = self._held(context)
+        k = instant_index(context.get_time(), self._period, self._offset)
+        if k <= held:
+            return  # this instant's twists are held already (the state stays as it is)
+        G_k = instant_poses(G, xi, held, k, self._period)
+        discrete_state.set_value(int(self._pose_index), pack_poses(G_k))
+        discrete_state.set_value(int(self._twist_index), self._twist_port.Eval(context))
+        discrete_state.set_value(int(self._sample_index), [float(k)])
+
+
+class SampledKinematicAgent(SampledKinematics):
     """A rigid body that holds the body twist of each sample instant and moves exactly with it.
 
     .. pydrake_system::
@@ -380,29 +476,13 @@ class SampledKinematicAgent(LeafSystem):
     """
 
     def __init__(self, *, period: float, initial_pose=None, offset: float = 0.0):
-        super().__init__()
-        self._period = check_positive(period, "period")
-        self._offset = check_nonnegative(offset, "offset")
         G0 = np.eye(4) if initial_pose is None else _check_single_pose(initial_pose, "initial_pose")
-        self._pose_index = self.DeclareDiscreteState(pack_poses(G0))
-        self._twist_index = self.DeclareDiscreteState(TWIST_SIZE)
-        self._sample_index = self.DeclareDiscreteState(BasicVector([-1.0]))
-        self._twist_port = self.DeclareVectorInputPort(name="twist", size=TWIST_SIZE)
-        self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=self._period, offset_sec=self._offset, update=self._Latch
+        super().__init__(
+            period=period,
+            initial_poses=G0[None],
+            offset=offset,
+            names=("twist", "pose", "held_twist"),
         )
-        self._pose_port = self.DeclareVectorOutputPort(
-            name="pose",
-            size=POSE_SIZE,
-            calc=self._CalcPose,
-            prerequisites_of_calc={self.time_ticket(), self.xd_ticket()},
-        )
-        self._held_twist_port = self.DeclareStateOutputPort("held_twist", self._twist_index)
-
-    @property
-    def period(self) -> float:
-        """The sample period ``h`` (s)."""
-        return self._period
 
     def get_twist_input_port(self):
         """The ``twist`` input port (6)."""
@@ -421,34 +501,8 @@ class SampledKinematicAgent(LeafSystem):
 
         Clears the held twist and the sample index: the next sample starts from ``G``.
         """
-        G = _check_single_pose(G, "G")
-        context.SetDiscreteState(int(self._pose_index), pack_poses(G))
-        context.SetDiscreteState(int(self._twist_index), np.zeros(TWIST_SIZE))
-        context.SetDiscreteState(int(self._sample_index), [-1.0])
+        self.SetPoses(context, _check_single_pose(G, "G")[None])
 
     def GetPose(self, context) -> np.ndarray:
         """The pose ``G (4, 4)`` at the time of this system's ``context`` (the ``pose`` output)."""
-        return unpack_poses(self._pose_port.Eval(context), 1)[0]
-
-    def _held(self, context):
-        G = unpack_poses(context.get_discrete_state(self._pose_index).value(), 1)
-        xi = context.get_discrete_state(self._twist_index).value().reshape(1, TWIST_SIZE)
-        k = round(float(context.get_discrete_state(self._sample_index).value()[0]))
-        return G, xi, k
-
-    def _CalcPose(self, context, output) -> None:
-        G, xi, k = self._held(context)
-        t = context.get_time()
-        output.SetFromVector(
-            pack_poses(sampled_kinematic_poses(G, xi, k, t, self._period, self._offset))
-        )
-
-    def _Latch(self, context, discrete_state) -> None:
-        G, xi, held = self._held(context)
-        k = instant_index(context.get_time(), self._period, self._offset)
-        if k <= held:
-            return  # this instant's twist is held already (the state stays as it is)
-        G_k = instant_poses(G, xi, held, k, self._period)
-        discrete_state.set_value(int(self._pose_index), pack_poses(G_k))
-        discrete_state.set_value(int(self._twist_index), self._twist_port.Eval(context))
-        discrete_state.set_value(int(self._sample_index), [float(k)])
+        return self.GetPoses(context)[0]

@@ -28,21 +28,19 @@ systems), so the swarm diagram of a fixed graph converts to AutoDiffXd for Drake
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, BasicVector_, LeafSystem, LeafSystem_
+from pydrake.systems.framework import BasicVector, BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from .._checks import check_nonnegative, check_pose_stack, check_poses, check_positive
-from ..instants import instant_index
-from ..layout import POSE_SIZE, TWIST_SIZE, pack_poses, unpack_poses
+from .._checks import check_nonnegative, check_pose_stack, check_poses
+from ..layout import POSE_SIZE, TWIST_SIZE, unpack_poses
 from ..lie import rotation_to_quaternion
 from ..scalars import value_array
 from .consensus_controller import KinematicLawController_
 from .kinematic_agent import (
     STATE_SIZE,
-    instant_poses,
+    SampledKinematics,
     kinematic_state_derivative,
     poses_from_kinematic_state,
-    sampled_kinematic_poses,
 )
 from .scalar_types import SCALAR_TYPES
 
@@ -170,7 +168,7 @@ KinematicSwarm = KinematicSwarm_[None]
 KinematicSwarm.__doc__ = KinematicSwarm_[float].__doc__
 
 
-class SampledKinematicSwarm(LeafSystem):
+class SampledKinematicSwarm(SampledKinematics):
     """Exact sampled-data kinematics of all agents: each holds the twist of each sample instant.
 
     .. pydrake_system::
@@ -204,84 +202,24 @@ class SampledKinematicSwarm(LeafSystem):
     """
 
     def __init__(self, *, period: float, initial_poses, offset: float = 0.0):
-        super().__init__()
-        self._period = check_positive(period, "period")
-        self._offset = check_nonnegative(offset, "offset")
-        G0 = _check_initial_poses(initial_poses)
-        self.num_agents = n = G0.shape[0]
-        self._pose_index = self.DeclareDiscreteState(pack_poses(G0))
-        self._twist_index = self.DeclareDiscreteState(TWIST_SIZE * n)
-        self._sample_index = self.DeclareDiscreteState(BasicVector([-1.0]))
-        self._twists = self.DeclareVectorInputPort(name="twists", size=TWIST_SIZE * n)
-        self.DeclarePeriodicDiscreteUpdateEvent(
-            period_sec=self._period, offset_sec=self._offset, update=self._Latch
+        super().__init__(
+            period=period,
+            initial_poses=_check_initial_poses(initial_poses),
+            offset=offset,
+            names=("twists", "poses", "held_twists"),
         )
-        self._poses = self.DeclareVectorOutputPort(
-            name="poses",
-            size=POSE_SIZE * n,
-            calc=self._CalcPoses,
-            prerequisites_of_calc={self.time_ticket(), self.xd_ticket()},
-        )
-        self._held_twists = self.DeclareStateOutputPort("held_twists", self._twist_index)
-
-    @property
-    def period(self) -> float:
-        """The sample period ``h`` (s)."""
-        return self._period
 
     def get_twists_input_port(self):
         """The ``twists`` input port (6 n)."""
-        return self._twists
+        return self._twist_port
 
     def get_poses_output_port(self):
         """The ``poses`` output port (12 n)."""
-        return self._poses
+        return self._pose_port
 
     def get_held_twists_output_port(self):
         """The ``held_twists`` output port (6 n)."""
-        return self._held_twists
-
-    def SetPoses(self, context, poses) -> None:
-        """Hold ``poses (n, 4, 4)`` in this system's ``context`` until the next sample.
-
-        Clears the held twists and the sample index: the next sample starts from ``poses``.
-        """
-        G = check_poses(poses, "poses")
-        if G.shape != (self.num_agents, 4, 4):
-            raise ValueError(
-                f"poses must have shape ({self.num_agents}, 4, 4) for this swarm, got {G.shape}"
-            )
-        context.SetDiscreteState(int(self._pose_index), pack_poses(G))
-        context.SetDiscreteState(int(self._twist_index), np.zeros(TWIST_SIZE * self.num_agents))
-        context.SetDiscreteState(int(self._sample_index), [-1.0])
-
-    def GetPoses(self, context) -> np.ndarray:
-        """The poses ``(n, 4, 4)`` at the time of this system's ``context`` (``poses``)."""
-        return unpack_poses(self._poses.Eval(context), self.num_agents)
-
-    def _held(self, context):
-        n = self.num_agents
-        G = unpack_poses(context.get_discrete_state(self._pose_index).value(), n)
-        xi = context.get_discrete_state(self._twist_index).value().reshape(n, TWIST_SIZE)
-        k = round(float(context.get_discrete_state(self._sample_index).value()[0]))
-        return G, xi, k
-
-    def _CalcPoses(self, context, output) -> None:
-        G, xi, k = self._held(context)
-        t = context.get_time()
-        output.SetFromVector(
-            pack_poses(sampled_kinematic_poses(G, xi, k, t, self._period, self._offset))
-        )
-
-    def _Latch(self, context, discrete_state) -> None:
-        G, xi, held = self._held(context)
-        k = instant_index(context.get_time(), self._period, self._offset)
-        if k <= held:
-            return  # this instant's twists are held already (the state stays as it is)
-        G_k = instant_poses(G, xi, held, k, self._period)
-        discrete_state.set_value(int(self._pose_index), pack_poses(G_k))
-        discrete_state.set_value(int(self._twist_index), self._twists.Eval(context))
-        discrete_state.set_value(int(self._sample_index), [float(k)])
+        return self._held_twist_port
 
 
 @TemplateSystem.define("SwarmConsensusController_", T_list=SCALAR_TYPES)
