@@ -65,6 +65,8 @@ def KinematicLawController_(T):
             self._law = dataclasses.replace(check_instance(law, laws.LawSpec, "law")).validate()
             self._G_star = laws.check_formation(formation, n)
             self._description = description
+            # The constructor's keywords (validated): a converted copy is constructed with them.
+            self._arguments = dict(num_agents=n, law=self._law, formation=self._G_star)
             self.num_edge_list_derivations = 0
             self._poses_port = self.DeclareVectorInputPort(name="poses", size=POSE_SIZE * n)
             self._adjacency_port = self.DeclareVectorInputPort(name="adjacency", size=n * n)
@@ -79,12 +81,7 @@ def KinematicLawController_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(
-                self,
-                num_agents=other._n,
-                law=other._law,
-                formation=other._G_star,
-                description=other._description,
-                converter=converter,
+                self, **other._arguments, description=other._description, converter=converter
             )
 
         @property
@@ -229,6 +226,7 @@ def ConsensusController_(T):
                 converter=converter,
             )
             self._i = i
+            self._arguments["agent_index"] = i
             self._twist_port = self.DeclareVectorOutputPort(
                 name="twist",
                 size=TWIST_SIZE,
@@ -237,14 +235,7 @@ def ConsensusController_(T):
             )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(
-                self,
-                agent_index=other._i,
-                num_agents=other._n,
-                law=other._law,
-                formation=other._G_star,
-                converter=converter,
-            )
+            Impl._construct(self, **other._arguments, converter=converter)
 
         @property
         def agent_index(self) -> int:

@@ -272,8 +272,9 @@ def KinematicAgent_(T):
                 if initial_pose is None
                 else _check_single_pose(initial_pose, "initial_pose")
             )
-            self._G0 = G0
             self._lambda = check_nonnegative(norm_stabilization, "norm_stabilization")
+            # The constructor's keywords (validated): a converted copy is constructed with them.
+            self._arguments = dict(initial_pose=G0, norm_stabilization=self._lambda)
             x0 = Impl._pose_to_state(G0)
             self.DeclareContinuousState(BasicVector(x0) if T is float else BasicVector_[T](x0))
             self._twist_port = self.DeclareVectorInputPort(name="twist", size=TWIST_SIZE)
@@ -285,12 +286,7 @@ def KinematicAgent_(T):
             )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(
-                self,
-                initial_pose=other._G0,
-                norm_stabilization=other._lambda,
-                converter=converter,
-            )
+            Impl._construct(self, **other._arguments, converter=converter)
 
         def get_twist_input_port(self):
             """The ``twist`` input port (6)."""

@@ -87,7 +87,14 @@ def RigidBodyAgent_(T):
             xi0 = np.zeros(6) if initial_velocity is None else initial_velocity
             xi0 = as_float_array(xi0, "initial_velocity")
             check_shape(xi0, (6,), "initial_velocity")
-            self._G0, self._xi0 = G0, xi0
+            # The constructor's keywords (validated): a converted copy is constructed with them.
+            self._arguments = dict(
+                inertia=self._J,
+                mass=self._m,
+                initial_pose=G0,
+                initial_velocity=xi0,
+                norm_stabilization=self._lambda,
+            )
             x0 = np.concatenate([rotation_to_quaternion(G0[:3, :3]), xi0[:3], G0[:3, 3], xi0[3:]])
             self.DeclareContinuousState(BasicVector(x0) if T is float else BasicVector_[T](x0))
             self._wrench = self.DeclareVectorInputPort("wrench", WRENCH_SIZE)
@@ -100,15 +107,7 @@ def RigidBodyAgent_(T):
             )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(
-                self,
-                inertia=other._J,
-                mass=other._m,
-                initial_pose=other._G0,
-                initial_velocity=other._xi0,
-                norm_stabilization=other._lambda,
-                converter=converter,
-            )
+            Impl._construct(self, **other._arguments, converter=converter)
 
         def get_wrench_input_port(self):
             """The ``wrench`` input port (6)."""

@@ -99,9 +99,9 @@ def KinematicSwarm_(T):
         def _construct(self, *, initial_poses, norm_stabilization: float = 1.0, converter=None):
             LeafSystem_[T].__init__(self, converter)
             G0 = _check_initial_poses(initial_poses)
-            self._G0 = G0
             self.num_agents = n = G0.shape[0]
             self._lambda = check_nonnegative(norm_stabilization, "norm_stabilization")
+            self._arguments = dict(initial_poses=G0, norm_stabilization=self._lambda)
             x0 = Impl._poses_to_state(G0)
             self.DeclareContinuousState(BasicVector(x0) if T is float else BasicVector_[T](x0))
             self._twists = self.DeclareVectorInputPort(name="twists", size=TWIST_SIZE * n)
@@ -113,12 +113,7 @@ def KinematicSwarm_(T):
             )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(
-                self,
-                initial_poses=other._G0,
-                norm_stabilization=other._lambda,
-                converter=converter,
-            )
+            Impl._construct(self, **other._arguments, converter=converter)
 
         def get_twists_input_port(self):
             """The ``twists`` input port (6 n)."""
@@ -278,13 +273,7 @@ def SwarmConsensusController_(T):
             )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(
-                self,
-                num_agents=other._n,
-                law=other._law,
-                formation=other._G_star,
-                converter=converter,
-            )
+            Impl._construct(self, **other._arguments, converter=converter)
 
         def get_twists_output_port(self):
             """The ``twists`` output port (6 n)."""
