@@ -54,16 +54,13 @@ from pydrake.systems.primitives import (
 )
 
 from ._checks import check_choice, check_pose_stack
-from .build import build_diagram
+from .build import add_rigid_body_loop, build_diagram
 from .builders import (
     AddConsensusControllers,
     AddKinematicAgents,
     AddKinematicSwarm,
     AddPoseBus,
-    AddRigidBodyAgents,
     AddSwarmConsensusController,
-    AddTorqueForceControllers,
-    AddVelocityBus,
 )
 from .edges import EdgeList
 from .layout import pack_adjacency
@@ -301,26 +298,7 @@ def build_closed_loop(scenario: Scenario, realization: Realization | None = None
             )
     else:
         law = scenario.dynamic.law
-        agents = AddRigidBodyAgents(
-            builder=builder,
-            inertias=realization.inertias,
-            masses=realization.masses,
-            initial_poses=G0,
-            initial_velocities=realization.initial_velocities,
-        )
-        poses = AddPoseBus(builder=builder, agents=agents).get_output_port(0)
-        velocities = AddVelocityBus(builder=builder, agents=agents).get_output_port(0)
-        AddTorqueForceControllers(
-            builder=builder,
-            adjacency=A,
-            law=law,
-            inertias=realization.inertias,
-            masses=realization.masses,
-            formation=realization.formation,
-            poses_port=poses,
-            velocities_port=velocities,
-            agents=agents,
-        )
+        agents = add_rigid_body_loop(builder, scenario, realization)["agents"]
     diagram = builder.Build()
     diagram.set_name(f"{scenario.name}_closed_loop")
     return ClosedLoop(diagram, scenario.level, agents, A, realization.formation, law)

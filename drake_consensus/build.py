@@ -50,7 +50,7 @@ from .builders import (
 )
 from .scenario import Realization, Scenario, realize
 
-__all__ = ["BuiltDiagram", "build_diagram"]
+__all__ = ["BuiltDiagram", "add_multibody_loop", "add_rigid_body_loop", "build_diagram"]
 
 
 @dataclasses.dataclass
@@ -254,37 +254,71 @@ def _add_torque_force_controllers(
     )
 
 
-def _build_dynamic_rigid_body(scenario: Scenario, realization: Realization) -> BuiltDiagram:
-    builder = DiagramBuilder()
+def add_rigid_body_loop(builder, scenario: Scenario, realization: Realization) -> dict:
+    """Add the closed loop of the ``dynamic.plant: rigid_body`` form to ``builder``, no loggers.
+
+    One ``RigidBodyAgent`` per agent (the realization's inertias, masses, initial poses and
+    body twists ``[omega; v]``), the pose bus (12 n) and velocity bus (6 n), and one
+    ``TorqueForceController`` per agent on the fixed graph ``A(0)`` with the scenario's
+    ``dynamic.law`` and the realization's formation. Returns the handles ``"agents"``,
+    ``"controllers"`` (lists), ``"pose_bus"``, ``"velocity_bus"`` (their output port 0 is the
+    bus). :func:`build_diagram` and ``analysis.build_closed_loop`` build this form with it.
+    """
     agents = AddRigidBodyAgents(builder=builder, **_rigid_bodies(realization))
     pose_bus = AddPoseBus(builder=builder, agents=agents)
     velocity_bus = AddVelocityBus(builder=builder, agents=agents)
-    poses, velocities = pose_bus.get_output_port(0), velocity_bus.get_output_port(0)
     controllers = _add_torque_force_controllers(
-        builder, scenario, realization, poses, velocities, agents=agents
+        builder,
+        scenario,
+        realization,
+        pose_bus.get_output_port(0),
+        velocity_bus.get_output_port(0),
+        agents=agents,
     )
-    handles = dict(
+    return dict(
         agents=agents, controllers=controllers, pose_bus=pose_bus, velocity_bus=velocity_bus
     )
+
+
+def add_multibody_loop(
+    builder, scenario: Scenario, realization: Realization, *, scene_graph=None
+) -> dict:
+    """Add the closed loop of the ``dynamic.plant: multibody`` form to ``builder``, no loggers.
+
+    The free bodies of one MultibodyPlant (``builders.AddMultibodyAgents``, with visual
+    geometry registered in ``scene_graph`` when given), one ``TorqueForceController`` per agent
+    on the fixed graph ``A(0)``, and the wrench bus connected back to the plant. Returns the
+    handles ``"agents"`` (the ``MultibodyAgents``), ``"controllers"``, ``"plant"``,
+    ``"wrench_bus"``; ``agents.SetInitialState(root_context)`` writes the initial velocities.
+    """
+    agents = AddMultibodyAgents(
+        builder=builder, scene_graph=scene_graph, **_rigid_bodies(realization)
+    )
+    poses, velocities = agents.get_poses_output_port(), agents.get_velocities_output_port()
+    controllers = _add_torque_force_controllers(builder, scenario, realization, poses, velocities)
+    wrench_bus = AddWrenchBus(builder=builder, controllers=controllers)
+    builder.Connect(wrench_bus.get_output_port(0), agents.get_wrenches_input_port())
+    return dict(agents=agents, controllers=controllers, plant=agents.plant, wrench_bus=wrench_bus)
+
+
+def _build_dynamic_rigid_body(scenario: Scenario, realization: Realization) -> BuiltDiagram:
+    builder = DiagramBuilder()
+    handles = add_rigid_body_loop(builder, scenario, realization)
+    poses = handles["pose_bus"].get_output_port(0)
+    velocities = handles["velocity_bus"].get_output_port(0)
     return _finish(builder, scenario, realization, handles, poses=poses, velocities=velocities)
 
 
 def _build_dynamic_multibody(scenario: Scenario, realization: Realization) -> BuiltDiagram:
     builder = DiagramBuilder()
-    agents = AddMultibodyAgents(builder=builder, **_rigid_bodies(realization))
-    poses, velocities = agents.get_poses_output_port(), agents.get_velocities_output_port()
-    controllers = _add_torque_force_controllers(builder, scenario, realization, poses, velocities)
-    wrench_bus = AddWrenchBus(builder=builder, controllers=controllers)
-    builder.Connect(wrench_bus.get_output_port(0), agents.get_wrenches_input_port())
-    handles = dict(
-        agents=agents, controllers=controllers, plant=agents.plant, wrench_bus=wrench_bus
-    )
+    handles = add_multibody_loop(builder, scenario, realization)
+    agents = handles["agents"]
     return _finish(
         builder,
         scenario,
         realization,
         handles,
         set_initial_state=agents.SetInitialState,
-        poses=poses,
-        velocities=velocities,
+        poses=agents.get_poses_output_port(),
+        velocities=agents.get_velocities_output_port(),
     )

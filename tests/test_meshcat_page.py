@@ -17,7 +17,8 @@ from pydrake.geometry import MeshcatAnimation, SceneGraph
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_consensus import builders, visualization
+from drake_consensus import visualization
+from drake_consensus.build import add_multibody_loop
 from drake_consensus.scenario import load_scenario, realize
 from drake_consensus.simulation import simulate
 
@@ -65,26 +66,7 @@ def _multibody_state(with_scene_graph: bool):
     realization = realize(scenario, warn=False)
     builder = DiagramBuilder()
     scene_graph = builder.AddSystem(SceneGraph()) if with_scene_graph else None
-    agents = builders.AddMultibodyAgents(
-        builder=builder,
-        inertias=realization.inertias,
-        masses=realization.masses,
-        initial_poses=realization.initial_poses,
-        initial_velocities=realization.initial_velocities,
-        scene_graph=scene_graph,
-    )
-    controllers = builders.AddTorqueForceControllers(
-        builder=builder,
-        adjacency=realization.initial_adjacency,
-        law=scenario.dynamic.law,
-        inertias=realization.inertias,
-        masses=realization.masses,
-        formation=realization.formation,
-        poses_port=agents.get_poses_output_port(),
-        velocities_port=agents.get_velocities_output_port(),
-    )
-    wrenches = builders.AddWrenchBus(builder=builder, controllers=controllers)
-    builder.Connect(wrenches.get_output_port(0), agents.get_wrenches_input_port())
+    agents = add_multibody_loop(builder, scenario, realization, scene_graph=scene_graph)["agents"]
     simulator = Simulator(builder.Build())
     agents.SetInitialState(simulator.get_mutable_context())
     simulator.AdvanceTo(0.5)
