@@ -62,6 +62,12 @@ def measure_decay_rate(times, values, upper: float = 1e-2, lower: float = 1e-7) 
     return float(-slope)
 
 
+def _with_main_figure(report: ExperimentReport, figure, path: Path) -> ExperimentReport:
+    """``report`` with ``figure`` saved at ``path`` (PNG) as its first file, the main figure."""
+    report.files.insert(0, save_figure(figure, path))
+    return report
+
+
 # --------------------------------------------------------------------------------------------
 # Fig. 1
 
@@ -135,8 +141,7 @@ def run_fig2(output_dir, *, quick=False, workers=1, diagrams_dir=None):
     figure = plot_rotation_errors(
         results, titles, suptitle="Fig. 2: convergence to consensus, same initial rotations"
     )
-    report.files.insert(0, save_figure(figure, folder / "fig2.png"))
-    return report
+    return _with_main_figure(report, figure, folder / "fig2.png")
 
 
 # --------------------------------------------------------------------------------------------
@@ -199,9 +204,9 @@ def run_counterexample(output_dir, *, quick=False, workers=1, diagrams_dir=None)
             predicted_rate=predicted,
             closed_form_error=closed_form_error,
         )
-    figure = plot_counterexample(results, labels)
-    report.files.insert(0, save_figure(figure, folder / "counterexample.png"))
-    return report
+    return _with_main_figure(
+        report, plot_counterexample(results, labels), folder / "counterexample.png"
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -334,9 +339,7 @@ def run_exponential_rate(output_dir, *, quick=False, workers=1, diagrams_dir=Non
             report.files.append(result.save(folder / f"{scenario.name}.npz"))
             curves.append((f"graph {k}: rate {measured:.3g}", t, d, linear))
             cases.append(scenario.name)
-    report.files.insert(
-        0, save_figure(plot_exponential_rate(panels), folder / "exponential_rate.png")
-    )
+    _with_main_figure(report, plot_exponential_rate(panels), folder / "exponential_rate.png")
     report.details["cases"] = records
     (folder / "rates.json").write_text(json.dumps(records, indent=2) + "\n")
     report.files.append(folder / "rates.json")
@@ -398,8 +401,7 @@ def run_dynamic(output_dir, *, quick=False, workers=1, diagrams_dir=None):
     figure = plot_dynamic_consensus(
         results, titles, suptitle="Dynamic level: rotations (left) and translations (right)"
     )
-    report.files.insert(0, save_figure(figure, folder / "dynamic.png"))
-    return report
+    return _with_main_figure(report, figure, folder / "dynamic.png")
 
 
 # --------------------------------------------------------------------------------------------
@@ -504,7 +506,7 @@ def run_linearization(output_dir, *, quick=False, workers=1, diagrams_dir=None):
         title="law (9) at consensus: largest real part of the disagreement spectrum",
         critical=np.pi / 2,
     )
-    report.files.insert(0, save_figure(figure, folder / "law9_angle_sweep.png"))
+    _with_main_figure(report, figure, folder / "law9_angle_sweep.png")
     report.details["cases"] = records
     (folder / "law9_angle_sweep.json").write_text(
         json.dumps(
