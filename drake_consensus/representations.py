@@ -238,87 +238,91 @@ def _modified_rodrigues_direct(R):
     return q[..., 1:] / (1.0 + q[..., :1])
 
 
+def _on_scalar_arrays(f):
+    """``f`` applied to ``as_scalar_array(t)`` (floats, arrays or AutoDiffXd object arrays)."""
+    return lambda t: f(as_scalar_array(t))
+
+
+def _near_zero(c0: float, c2: float, exact):
+    """``t -> c0 + t^2 / c2`` (the Taylor series) where ``|t| < 1e-4``, ``exact(t)`` elsewhere."""
+    return lambda t: _series(np.abs(t) < 1e-4, c0 + t * t / c2, exact, t)
+
+
 def _make() -> dict[str, Representation]:
     reps = {}
 
-    def asarray(f):
-        return lambda t: f(as_scalar_array(t))
+    def add(name, description, *, injectivity_radius, image_radius, direct=None, **functions):
+        """Register ``REPRESENTATIONS[name]``; its ``functions`` of theta (rad) or of s = |y|
+        accept floats, arrays and AutoDiffXd object arrays (:func:`_on_scalar_arrays`)."""
+        reps[name] = Representation(
+            name=name,
+            description=description,
+            injectivity_radius=injectivity_radius,
+            image_radius=image_radius,
+            direct=direct,
+            **{key: _on_scalar_arrays(f) for key, f in functions.items()},
+        )
 
-    # axis-angle: g = theta
-    reps["axis_angle"] = Representation(
-        name="axis_angle",
-        description="axis-angle x = theta u (g = theta)",
-        g=asarray(lambda t: t),
-        g_inverse=asarray(lambda s: np.clip(s, 0.0, np.pi)),
-        g_prime=asarray(lambda t: np.ones_like(t)),
-        g_over_theta=asarray(lambda t: np.ones_like(t)),
-        # (theta/2) cot(theta/2)
-        half_g_cot_half=asarray(
-            lambda t: _series(
-                np.abs(t) < 1e-4, 1.0 - t * t / 12.0, lambda a: (a / 2) / np.tan(a / 2), t
-            )
-        ),
+    # axis-angle: g = theta; (g/2) cot(theta/2) = (theta/2) cot(theta/2)
+    add(
+        "axis_angle",
+        "axis-angle x = theta u (g = theta)",
+        g=lambda t: t,
+        g_inverse=lambda s: np.clip(s, 0.0, np.pi),
+        g_prime=np.ones_like,
+        g_over_theta=np.ones_like,
+        half_g_cot_half=_near_zero(1.0, -12.0, lambda a: (a / 2) / np.tan(a / 2)),
         injectivity_radius=np.pi,
         image_radius=np.pi,
     )
     # Rodrigues: g = tan(theta/2); (g/2) cot(theta/2) = 1/2
-    reps["rodrigues"] = Representation(
-        name="rodrigues",
-        description="Rodrigues parameters (Gibbs vector) tan(theta/2) u",
-        g=asarray(lambda t: np.tan(t / 2)),
-        g_inverse=asarray(lambda s: 2 * np.arctan(s)),
-        g_prime=asarray(lambda t: 0.5 / _square(np.cos(t / 2))),
-        g_over_theta=asarray(
-            lambda t: _series(np.abs(t) < 1e-4, 0.5 + t * t / 24.0, lambda a: np.tan(a / 2) / a, t)
-        ),
-        half_g_cot_half=asarray(lambda t: 0.5 * np.ones_like(t)),
+    add(
+        "rodrigues",
+        "Rodrigues parameters (Gibbs vector) tan(theta/2) u",
+        g=lambda t: np.tan(t / 2),
+        g_inverse=lambda s: 2 * np.arctan(s),
+        g_prime=lambda t: 0.5 / _square(np.cos(t / 2)),
+        g_over_theta=_near_zero(0.5, 24.0, lambda a: np.tan(a / 2) / a),
+        half_g_cot_half=lambda t: 0.5 * np.ones_like(t),
         injectivity_radius=np.pi,
         image_radius=np.inf,
         direct=_rodrigues_direct,
     )
     # modified Rodrigues: g = tan(theta/4); (g/2) cot(theta/2) = (1 - g^2)/4
-    reps["modified_rodrigues"] = Representation(
-        name="modified_rodrigues",
-        description="modified Rodrigues parameters tan(theta/4) u",
-        g=asarray(lambda t: np.tan(t / 4)),
-        g_inverse=asarray(lambda s: 4 * np.arctan(np.clip(s, 0.0, 1.0))),
-        g_prime=asarray(lambda t: 0.25 / _square(np.cos(t / 4))),
-        g_over_theta=asarray(
-            lambda t: _series(
-                np.abs(t) < 1e-4, 0.25 + t * t / 192.0, lambda a: np.tan(a / 4) / a, t
-            )
-        ),
-        half_g_cot_half=asarray(lambda t: 0.25 * (1.0 - _square(np.tan(t / 4)))),
+    add(
+        "modified_rodrigues",
+        "modified Rodrigues parameters tan(theta/4) u",
+        g=lambda t: np.tan(t / 4),
+        g_inverse=lambda s: 4 * np.arctan(np.clip(s, 0.0, 1.0)),
+        g_prime=lambda t: 0.25 / _square(np.cos(t / 4)),
+        g_over_theta=_near_zero(0.25, 192.0, lambda a: np.tan(a / 4) / a),
+        half_g_cot_half=lambda t: 0.25 * (1.0 - _square(np.tan(t / 4))),
         injectivity_radius=np.pi,
         image_radius=1.0,
         direct=_modified_rodrigues_direct,
     )
     # (R - R^T)^vee = 2 sin(theta) u; (g/2) cot(theta/2) = 1 + cos(theta)
-    reps["sin"] = Representation(
-        name="sin",
-        description="(R - R^T)^vee = 2 sin(theta) u (g = 2 sin theta)",
-        g=asarray(lambda t: 2 * np.sin(t)),
-        g_inverse=asarray(lambda s: np.arcsin(np.clip(s / 2, 0.0, 1.0))),
-        g_prime=asarray(lambda t: 2 * np.cos(t)),
-        g_over_theta=asarray(
-            lambda t: _series(np.abs(t) < 1e-4, 2.0 - t * t / 3.0, lambda a: 2 * np.sin(a) / a, t)
-        ),
-        half_g_cot_half=asarray(lambda t: 1.0 + np.cos(t)),
+    add(
+        "sin",
+        "(R - R^T)^vee = 2 sin(theta) u (g = 2 sin theta)",
+        g=lambda t: 2 * np.sin(t),
+        g_inverse=lambda s: np.arcsin(np.clip(s / 2, 0.0, 1.0)),
+        g_prime=lambda t: 2 * np.cos(t),
+        g_over_theta=_near_zero(2.0, -3.0, lambda a: 2 * np.sin(a) / a),
+        half_g_cot_half=lambda t: 1.0 + np.cos(t),
         injectivity_radius=np.pi / 2,
         image_radius=2.0,
         direct=_sin_direct,
     )
     # quaternion vector part: g = sin(theta/2); (g/2) cot(theta/2) = cos(theta/2)/2
-    reps["quaternion_vector"] = Representation(
-        name="quaternion_vector",
-        description="vector part of the unit quaternion sin(theta/2) u",
-        g=asarray(lambda t: np.sin(t / 2)),
-        g_inverse=asarray(lambda s: 2 * np.arcsin(np.clip(s, 0.0, 1.0))),
-        g_prime=asarray(lambda t: 0.5 * np.cos(t / 2)),
-        g_over_theta=asarray(
-            lambda t: _series(np.abs(t) < 1e-4, 0.5 - t * t / 48.0, lambda a: np.sin(a / 2) / a, t)
-        ),
-        half_g_cot_half=asarray(lambda t: 0.5 * np.cos(t / 2)),
+    add(
+        "quaternion_vector",
+        "vector part of the unit quaternion sin(theta/2) u",
+        g=lambda t: np.sin(t / 2),
+        g_inverse=lambda s: 2 * np.arcsin(np.clip(s, 0.0, 1.0)),
+        g_prime=lambda t: 0.5 * np.cos(t / 2),
+        g_over_theta=_near_zero(0.5, -48.0, lambda a: np.sin(a / 2) / a),
+        half_g_cot_half=lambda t: 0.5 * np.cos(t / 2),
         injectivity_radius=np.pi,
         image_radius=1.0,
         direct=_quaternion_vector_direct,
