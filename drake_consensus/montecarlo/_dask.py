@@ -90,9 +90,9 @@ def dispatch_dask(
             chunks = plan_chunks(pending, chunk_size)
         else:
             chunks = plan_chunks(pending, SINGLE_PATH_CHUNK)
-        # The context is sent once and shared by the tasks.
-        shared = client.scatter(context, broadcast=True)
-        futures = [client.submit(run_chunk, shared, chunk, pure=False) for chunk in chunks]
+        # Each task carries the (small) context itself rather than a scattered copy: a task
+        # rescheduled after its worker died must not depend on data that died with it.
+        futures = [client.submit(run_chunk, context, chunk, pure=False) for chunk in chunks]
         try:
             for future in as_completed(futures):
                 for record in future.result():
