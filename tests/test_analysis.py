@@ -390,6 +390,7 @@ def test_bad_arguments():
         analysis.linearize_scenario(scenario, "initial", angle=1.0)
 
 
+@pytest.mark.slow
 def test_cli_linearize_json_and_switching_error_in_a_subprocess():
     """The CLI prints exactly the JSON object; a switching graph exits with a message, never an
     abort (Drake's Linearize is never reached)."""
@@ -446,6 +447,7 @@ def test_consensus_of_law_9_beyond_pi_over_2_is_classified_a_saddle():
     assert result["residual"] < 1e-12
 
 
+@pytest.mark.slow
 def test_linearization_experiment_finds_the_zero_crossing_at_pi_over_2(tmp_path):
     report = experiments.run_linearization(tmp_path, quick=True)
     assert (tmp_path / "linearization" / "law9_angle_sweep.png").is_file()

@@ -75,6 +75,7 @@ def _assert_ball_invariant(result):
 # -- the first laws (9), (10): fixed graphs ----------------------------------------------------
 
 
+@pytest.mark.slow
 def test_first_law_9_strongly_connected_ball_pi_2():
     """Proposition 8: (9), fixed strongly connected graph, R_i in B_{pi/2}(I)."""
     A = graphs.cycle_graph(N, undirected=True)
@@ -93,6 +94,7 @@ def test_first_law_9_strongly_connected_ball_pi_2():
     assert r.translation_disagreement()[-1] < 1e-6 * r.translation_disagreement()[0]
 
 
+@pytest.mark.slow
 def test_first_law_10_quasi_strongly_connected_q_below_pi_4():
     """Proposition 9: (10), fixed QSC (not strongly connected), q < pi/4."""
     A = graphs.path_graph(N)
@@ -131,6 +133,7 @@ def _quasi_strong_union_pair():
     return first, second
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "representation, q",
     [
@@ -167,6 +170,7 @@ def test_law_11_uniformly_strongly_connected_switching(representation, q):
     assert d[-1] < 0.2 * d[half], "still converging: the second half must shrink it 5-fold"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "representation, q", [("axis_angle", 1.4), ("rodrigues", 1.4), ("sin", 0.7)]
 )
@@ -199,6 +203,7 @@ def test_law_12_uniformly_quasi_strongly_connected_switching(representation, q):
     assert t[-1] < 1e-3 * t[0]
 
 
+@pytest.mark.slow
 def test_law_14_translations_any_rotations_uniformly_qsc():
     """Proposition (translations): (14) reaches consensus under uniformly QSC switching, for any
     (here Haar-random, uncontrolled) rotations, since dT/dt = -(L kron I) T."""
@@ -227,6 +232,7 @@ def test_law_14_translations_any_rotations_uniformly_qsc():
 # -- the counterexample (13) and the formation --------------------------------------------------
 
 
+@pytest.mark.slow
 def test_counterexample_law_13_diverges_and_law_14_converges():
     """Section 'Translations': R_i = diag(-1, -1, 1), planar T_i: (13) is dT/dt = +(L kron I) T."""
     with warnings.catch_warnings():
@@ -252,6 +258,7 @@ def test_counterexample_law_13_diverges_and_law_14_converges():
     assert e[-1] < 1e-4 * e[0], "law (14) should converge from the same data"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("law", ["fig1_first_absolute", "fig1_first_relative"])
 def test_fig1_formation_is_reached(law):
     """Consensus of G~_i = G_i G_i*^-1 is the formation G_i^-1 G_j -> G_i*^-1 G_j*."""
@@ -267,6 +274,7 @@ def test_fig1_formation_is_reached(law):
 # -- Proposition 20 ----------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("representation, q", [("axis_angle", 1.4), ("sin", 0.7)])
 def test_exponential_rate_complete_graph_law_12(representation, q):
     """Proposition 20: every pair has an edge, (12), g(theta) >= k theta on [0, 2q].

@@ -290,6 +290,7 @@ def _dynamic_by_hand(scenario, realization):
     return built, agents, controllers
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plant", ["rigid_body", "multibody"])
 def test_dynamic_add_functions_by_hand_are_build_diagrams_form(plant):
     """AddRigidBodyAgents / AddMultibodyAgents + AddTorqueForceControllers + buses + loggers

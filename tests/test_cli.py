@@ -15,6 +15,7 @@ DIAGRAMS = pathlib.Path(__file__).resolve().parents[1] / "diagrams"
 FIG1 = DIAGRAMS / "fig1_first_absolute.yaml"
 
 
+@pytest.mark.slow
 def test_run_writes_result_plots_and_scenario(tmp_path, capsys):
     out = tmp_path / "run"
     code = cli.main(["run", str(FIG1), "--output", str(out), "--horizon", "0.5", "--seed", "4"])
@@ -37,6 +38,7 @@ def test_run_writes_result_plots_and_scenario(tmp_path, capsys):
     assert (out / "formation_vs_consensus.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_run_sampled_writes_sampled_plot(tmp_path):
     out = tmp_path / "s"
     path = DIAGRAMS / "sampled_noisy_switching_first_absolute.yaml"
@@ -101,6 +103,7 @@ def test_every_subcommand_is_registered_with_its_arguments(capsys):
     assert "unrecognized arguments: --anything" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_console_script_help():
     exe = pathlib.Path(sys.executable).with_name("drake-consensus")
     command = [str(exe)] if exe.exists() else [sys.executable, "-m", "drake_consensus.cli"]

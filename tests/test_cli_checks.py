@@ -144,6 +144,7 @@ def test_a_store_line_with_a_non_integer_run_index_is_a_clear_error(tmp_path, ca
     assert "has run_index '0'" in _error(capsys)
 
 
+@pytest.mark.slow
 def test_the_installed_command_prints_its_version():
     exe = pathlib.Path(sys.executable).with_name("drake-consensus")
     command = [str(exe)] if exe.exists() else [sys.executable, "-m", "drake_consensus.cli"]

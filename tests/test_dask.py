@@ -145,6 +145,7 @@ def _run_lines(store: Path) -> list[dict]:
     return [line for line in lines if line.get("type") == "run"]
 
 
+@pytest.mark.slow
 def test_cluster_gives_the_local_records(cluster, local_records, tmp_path):
     store = tmp_path / "dask.jsonl"
     summary = run_campaign(
@@ -195,6 +196,7 @@ def test_cli_scheduler_option(cluster, local_records, tmp_path, capsys):
     assert "20" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_unreachable_scheduler_is_a_clear_error():
     with pytest.raises(ValueError, match="cannot reach the Dask scheduler"):
         run_campaign(SCENARIO, runs=2, progress=False, scheduler="tcp://127.0.0.1:9")
@@ -202,6 +204,7 @@ def test_unreachable_scheduler_is_a_clear_error():
         run_campaign(SCENARIO, runs=2, progress=False, scheduler=8786)
 
 
+@pytest.mark.slow
 def test_interrupted_campaign_resumes_from_its_store(cluster, local_records, tmp_path):
     store = tmp_path / "resume.jsonl"
     main_thread = threading.main_thread().ident
@@ -241,6 +244,7 @@ def test_interrupted_campaign_resumes_from_its_store(cluster, local_records, tmp
     assert _without_wall_time(resumed.records) == _without_wall_time(local_records.values())
 
 
+@pytest.mark.slow
 def test_killed_worker_loses_and_duplicates_no_run(cluster, local_records, tmp_path):
     # Last in this module: it leaves the cluster with one worker.
     store = tmp_path / "killed.jsonl"

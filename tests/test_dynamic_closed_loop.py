@@ -120,6 +120,7 @@ def _per_sample(fun, *arrays):
 # -- error identities along trajectories ------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "formation",
     [False, pytest.param(True, marks=pytest.mark.slow)],
@@ -156,6 +157,7 @@ def test_law_18_error_identity_along_the_trajectory(formation):
     assert np.abs(rhs).max() > 0.1  # a non-trivial identity
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("representation", "formation"),
     [("sin", False), ("sin", True), ("rodrigues", True), ("quaternion_vector", False)],
@@ -256,6 +258,7 @@ def test_proposition_5_ball_invariance_and_consensus():
     assert spread[-1] < 0.05 * spread[0], "translations reach consensus with (20)"
 
 
+@pytest.mark.slow
 def test_proposition_5_gain_bound_of_the_proof_is_not_sufficient():
     """Identical agents: |x(t)| = r1 + q (1 - e^{-kt}) / k exactly; with the proof's k it
     leaves B_{r2}, with k = q / (r2 - r1) it stays inside."""

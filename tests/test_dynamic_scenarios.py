@@ -113,6 +113,7 @@ def test_same_seed_same_graph_and_initial_conditions():
     assert not graphs.is_strongly_connected(r[0].initial_adjacency)
 
 
+@pytest.mark.slow
 def test_relative_law_reaches_consensus_within_its_horizon(relative_run):
     result = relative_run
     scenario = load_scenario(RELATIVE)
@@ -146,6 +147,7 @@ def test_relative_law_reaches_consensus_within_its_horizon(relative_run):
     assert np.abs(v_bar - v_bar[0] * decay).max() < 1e-5 * np.abs(v_bar[0]).max()
 
 
+@pytest.mark.slow
 def test_absolute_law_on_the_papers_qsc_graph_converges_at_the_linearized_rate():
     """Proposition 24 needs a strongly connected graph; on this QSC graph (18) still converges."""
     result = _quiet(simulate, load_scenario(ABSOLUTE))
@@ -162,6 +164,7 @@ def test_absolute_law_on_the_papers_qsc_graph_converges_at_the_linearized_rate()
     assert rate == pytest.approx(slowest, rel=0.05)
 
 
+@pytest.mark.slow
 def test_multibody_plant_gives_the_rigid_body_trajectory():
     tight = {
         "horizon": 2.0,
@@ -180,6 +183,7 @@ def test_multibody_plant_gives_the_rigid_body_trajectory():
     np.testing.assert_allclose(plant.velocities, rigid.velocities, rtol=0, atol=1e-7)
 
 
+@pytest.mark.slow
 def test_figure_metrics_against_scipy(short_runs):
     for result in short_runs:
         Rt = result.formation_coordinates()[..., :3, :3]
@@ -227,6 +231,7 @@ def test_plot_dynamic_consensus_layout_and_data(short_runs, tmp_path):
         plotting.plot_velocities(bare)
 
 
+@pytest.mark.slow
 def test_cli_run_on_a_dynamic_file_writes_the_figure(tmp_path, capsys):
     out = tmp_path / "run"
     assert cli.main(["run", str(RELATIVE), "-o", str(out), "--horizon", "0.5"]) == 0

@@ -201,6 +201,7 @@ def test_add_kinematic_ensemble_in_a_diagram():
 # -- against single runs ----------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["first_absolute", "first_relative"])
 def test_ensemble_matches_single_runs_to_the_integrator_accuracy(kind):
     scenario = _scenario(law=laws.LawSpec(kind=kind))
@@ -310,6 +311,7 @@ def test_stop_rule_for_covers_law_10_only():
     assert rule == StopRule(1e-3, 1e-3, 20.0, 1.0)
 
 
+@pytest.mark.slow
 def test_early_stop_keeps_every_class_and_ends_the_chunk():
     scenario = _scenario(law=laws.LawSpec(kind="first_relative"), horizon=60.0)
     scenarios = _runs(scenario, 20)
@@ -336,6 +338,7 @@ def test_early_stop_keeps_every_class_and_ends_the_chunk():
         )
 
 
+@pytest.mark.slow
 def test_early_stop_through_run_campaign_gives_the_same_records_up_to_the_tail():
     text = HAAR.replace("first_absolute", "first_relative")
     full = run_campaign(text, runs=12, progress=False, early_stop=False)
@@ -356,6 +359,7 @@ def test_ensemble_disagreements_of_a_single_agent_are_zero():
     np.testing.assert_array_equal(translation, [0.0, 0.0])
 
 
+@pytest.mark.slow
 def test_ensemble_runs_are_as_accurate_as_single_runs_against_a_tight_reference():
     # Every accepted ensemble step passes every run's own error test (docs/early_stop.md):
     # against a reference at accuracy 1e-9, the ensemble's error stays at the size of the

@@ -97,6 +97,7 @@ def test_reproduce_rejects_bad_arguments(tmp_path):
 # -- experiments on tiny sizes ------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_counterexample_rates_match_the_laplacian(tmp_path):
     report = experiments.run_counterexample(tmp_path, quick=True)
     assert _is_png(tmp_path / "counterexample" / "counterexample.png")
@@ -111,6 +112,7 @@ def test_counterexample_rates_match_the_laplacian(tmp_path):
     assert relative["rate"] == pytest.approx(relative["predicted_rate"], rel=0.05)
 
 
+@pytest.mark.slow
 def test_exponential_rate_matches_the_linearisation_and_the_bound(tmp_path):
     report = experiments.run_exponential_rate(tmp_path, quick=True)
     assert _is_png(tmp_path / "exponential_rate" / "exponential_rate.png")
@@ -134,6 +136,7 @@ def test_exponential_rate_matches_the_linearisation_and_the_bound(tmp_path):
             assert rec["measured_rate"] == pytest.approx(rec["g_prime_0"] * 5, rel=1e-4)
 
 
+@pytest.mark.slow
 def test_fig1_and_fig2_write_figures_and_data(tmp_path):
     fig1 = experiments.run_fig1(tmp_path)
     fig2 = experiments.run_fig2(tmp_path)
@@ -151,6 +154,7 @@ def test_fig1_and_fig2_write_figures_and_data(tmp_path):
     assert result.formation is not None and result.num_agents == 5
 
 
+@pytest.mark.slow
 def test_montecarlo_tiny_campaign_table_and_resume(tmp_path):
     report = experiments.run_montecarlo_ball(tmp_path, runs=3, workers=1)
     folder = tmp_path / "montecarlo_ball"
@@ -174,6 +178,7 @@ def test_montecarlo_tiny_campaign_table_and_resume(tmp_path):
     assert [row["ours"] for row in again.rows] == [row["ours"] for row in report.rows]
 
 
+@pytest.mark.slow
 def test_sampled_noisy_switching_with_two_workers(tmp_path):
     report = experiments.run_sampled_noisy_switching(tmp_path, runs=2, workers=2)
     folder = tmp_path / "sampled_noisy_switching"
@@ -186,6 +191,7 @@ def test_sampled_noisy_switching_with_two_workers(tmp_path):
     ] == pytest.approx(tolerance)
 
 
+@pytest.mark.slow
 def test_dynamic_level_converges(tmp_path):
     report = experiments.run_dynamic(tmp_path, quick=True)
     assert _is_png(tmp_path / "dynamic" / "dynamic.png")
@@ -197,6 +203,7 @@ def test_dynamic_level_converges(tmp_path):
 # -- reproduce end to end -----------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_reproduce_command_quick_only(tmp_path, capsys):
     argv = ["--output", str(tmp_path), "--quick", "--workers", "1"]
     assert cli.main(["reproduce", *argv, "--only", "counterexample", "fig2"]) == 0

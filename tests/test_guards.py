@@ -184,6 +184,7 @@ def test_the_guard_names_the_block_and_agent_of_a_non_finite_state():
     assert status is not None
 
 
+@pytest.mark.slow
 def test_run_exits_non_zero_on_a_blown_up_run(tmp_path):
     blown = tmp_path / "blown.yaml"
     dump_scenario(load_scenario(FIG1, BLOW_UP), blown)
@@ -195,6 +196,7 @@ def test_run_exits_non_zero_on_a_blown_up_run(tmp_path):
     assert not (tmp_path / "blown" / "result.npz").exists()
 
 
+@pytest.mark.slow
 def test_a_run_beyond_its_wall_clock_budget_ends_with_a_clear_error(tmp_path):
     completed = _cli(
         ["run", str(FIG1), "-o", str(tmp_path / "out"), "--horizon", "1000", "--no-plots"],

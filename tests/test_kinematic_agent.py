@@ -119,6 +119,7 @@ def test_constant_twist_matches_se3_exp():
     np.testing.assert_allclose(G, G0 @ lie.se3_exp(5.0 * xi), atol=1e-7)
 
 
+@pytest.mark.slow
 def test_rotation_stays_orthogonal_for_1000_seconds():
     agent = KinematicAgent(initial_pose=random_pose(np.random.default_rng(5)))
     _, simulator = closed_loop(agent, [0.3, -0.2, 0.5, 1.0, 0.0, 0.0])

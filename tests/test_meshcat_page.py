@@ -46,6 +46,7 @@ def test_the_page_plays_from_the_start_in_a_loop_with_clock_and_legend(result):
     assert html.index("drake-consensus-overlay") < html.rindex("</body>")
 
 
+@pytest.mark.slow
 def test_run_with_meshcat_prints_no_server_line(tmp_path):
     page = tmp_path / "anim.html"
     argv = ["run", str(FIG1), "-o", str(tmp_path), "--horizon", "0.5", "--no-plots"]

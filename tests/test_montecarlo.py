@@ -151,6 +151,7 @@ def test_derive_seed_rejects_bad_input(campaign_seed, run_index, match):
         derive_seed(campaign_seed, run_index)
 
 
+@pytest.mark.slow
 def test_replay_equals_the_run_inside_a_two_worker_campaign(tmp_path):
     scenario = ToyScenario(seed=11, horizon=3.0, max_angle=math.pi / 2)
     summary = run_campaign(
@@ -293,6 +294,7 @@ def test_replay_from_the_store_needs_the_run_function(tmp_path):
         load_campaign(store).replay(1)
 
 
+@pytest.mark.slow
 def test_one_and_two_workers_give_identical_records(tmp_path):
     kwargs = {"runs": 7, "run_function": synthetic_run, "progress": False}
     one = run_campaign(ToyScenario(seed=2), workers=1, store=tmp_path / "1.jsonl", **kwargs)
@@ -384,6 +386,7 @@ def test_keyboard_interrupt_keeps_finished_runs_and_resumes(tmp_path):
     assert sorted(r["run_index"] for r in _run_lines(store)) == list(range(6))
 
 
+@pytest.mark.slow
 def test_sigint_terminates_the_pool_and_keeps_what_finished(tmp_path):
     store = tmp_path / "c.jsonl"
     script = tmp_path / "campaign.py"
@@ -579,6 +582,7 @@ def test_progress_bar_shows_runs_successes_and_time_left(capsys):
     assert capsys.readouterr().err == ""
 
 
+@pytest.mark.slow
 def test_cli_runs_and_writes_outputs(tmp_path, monkeypatch, capsys):
     def toy_campaign(scenario, **kwargs):  # the CLI's campaign on the toy scenario
         assert scenario.name == "montecarlo_test"  # the CLI loaded the YAML file
@@ -668,6 +672,7 @@ graph: {kind: random}
 """
 
 
+@pytest.mark.slow
 def test_real_campaign_two_workers_end_to_end(tmp_path):
     from drake_consensus.scenario import load_scenario
 
@@ -714,6 +719,7 @@ def test_real_campaign_two_workers_end_to_end(tmp_path):
         assert abs(a.final_translation_disagreement - b.final_translation_disagreement) < 1e-5
 
 
+@pytest.mark.slow
 def test_real_cli_with_a_yaml_file(tmp_path, capsys):
     path = tmp_path / "scenario.yaml"
     path.write_text(REAL_SCENARIO.replace("initial: {rotations: ball", "initial: {rotations: haar"))

@@ -100,6 +100,7 @@ def _run_open_loop(plant, T=5.0):
     return unpack_poses(P.ravel(), P.size // 12).reshape(-1, N, 4, 4), V.reshape(-1, N, 6)
 
 
+@pytest.mark.slow
 def test_multibody_agents_match_rigid_body_agents_under_time_varying_wrenches():
     G_mb, xi_mb = _run_open_loop("multibody")
     G_rb, xi_rb = _run_open_loop("rigid_body")

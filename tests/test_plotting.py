@@ -55,6 +55,7 @@ def test_campaign_evolution_fraction_at_consensus(tmp_path):
     _saved(figure, tmp_path, "evolution.png")
 
 
+@pytest.mark.slow
 def test_counterexample_and_exponential_rate_figures(tmp_path):
     a, b = _result(name="a"), _result(n=4, name="b")
     figure = plotting.plot_counterexample([a, b], ["law (13)", "law (14)"])

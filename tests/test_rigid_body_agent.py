@@ -144,6 +144,7 @@ def _quat(q):
     return Quaternion(q)
 
 
+@pytest.mark.slow
 def test_agrees_with_multibody_plant_free_body_over_10_s():
     """Same time-varying body wrench: poses and body velocities agree to 1e-9 over 10 s."""
     G0, xi0 = _initial()
@@ -187,6 +188,7 @@ def test_zero_input_conserves_energy_and_momenta():
     assert np.ptp(velocities[:, :3], axis=0).max() > 0.1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("axis", "stable"), [(0, True), (2, True), (1, False)], ids=["minor", "major", "intermediate"]
 )

@@ -166,6 +166,7 @@ def test_instant_index_is_the_nominal_instant_whatever_the_rounding():
 # -- replays of long runs against the plain reference ----------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("form", ["per_agent", "swarm"])
 def test_paper_configuration_replays_every_sample(form):
     """h = 0.1, switching every sample, logs every 0.05: 100 coinciding instants, both forms."""
@@ -174,6 +175,7 @@ def test_paper_configuration_replays_every_sample(form):
     assert coinciding(result.times, 0.1) == 101
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("exact", [True, False])
 def test_period_015_switching_every_third_sample_logs_every_005(exact):
     """Samples at 0.15, switches at 0.45, logs at 0.05; exact agents and sample-and-hold."""
@@ -246,6 +248,7 @@ def _agent_signals(n, times, rng):
     return signals
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("form", ["per_agent", "swarm"])
 def test_per_agent_signals_at_sample_times(form):
     """Each agent switches at its own instants, all on the samples (0.3 = 3 * 0.1 nominally)."""
@@ -312,6 +315,7 @@ def test_logs_at_zero_are_the_real_initial_values(exact):
     np.testing.assert_allclose(result.velocities[0], xi0, atol=1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("exact", [True, False])
 def test_the_horizon_sample_is_the_value_in_force_at_the_horizon(exact):
     """The horizon 2.1 = 21 * 0.1 is a sample instant: its log is sample 21, not sample 20."""

@@ -109,6 +109,7 @@ def test_sparse_pair_integrates_the_dense_pairs_ode_bit_for_bit(kind):
     np.testing.assert_array_equal(sparse, dense)
 
 
+@pytest.mark.slow
 def test_sparse_swarm_of_ten_thousand_agents_switches():
     n = 10_000
     schedule = random_sparse_switching_schedule(

@@ -170,6 +170,7 @@ def _simulate(diagram, logger, horizon, accuracy):
     return log.sample_times().copy(), log.data().copy(), simulator
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["(9)", "(10)", "(11)+(14) modified_rodrigues"])
 def test_per_agent_and_swarm_diagrams_agree_under_switching(name):
     rng = np.random.default_rng(4)
