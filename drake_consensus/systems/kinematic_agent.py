@@ -7,7 +7,8 @@ Two forms of ``dG/dt = G xi^`` (docs/conventions.md, "Twists"):
   it, ``G(t) = G[k] exp(xi_k (t - t_k))``, ``G[k + 1] = G[k] exp(xi_k h)``, as the paper does
   for its sampled-measurement experiments ("The input is constant between sample points.
   Thus, we can solve the system exactly between those points"); the sampled poses are
-  :func:`sampled_kinematic_poses`, shared with the swarm form.
+  :func:`sampled_kinematic_poses`. It and the swarm form's ``SampledKinematicSwarm`` are one
+  implementation, :class:`SampledKinematics`, with their own port names.
 
 The quaternion kinematics live here once, batched over agents, and are shared with the
 vectorized form (:class:`~drake_consensus.systems.swarm.KinematicSwarm`):

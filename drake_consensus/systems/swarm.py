@@ -13,7 +13,7 @@ scenario with ``form: swarm``; the switching-topology and measurement blocks are
   the identical state vector and derivative.
 * :class:`SampledKinematicSwarm`: exact sampled-data plant, each agent holding the twist of
   each sample instant, ``G_i(t) = G_i[k] exp((t - t_k) xi_i[k]^)`` (the per-agent block's
-  functions).
+  implementation, ``kinematic_agent.SampledKinematics``, for all agents).
 * :class:`SwarmConsensusController`: ``laws.evaluate_law`` over the :class:`~edges.EdgeList`
   of the current graph (O(|E|)); the edge list lives in a Drake cache entry whose only
   prerequisite is the ``adjacency`` input port, so it is re-derived only when the graph
@@ -175,9 +175,10 @@ class SampledKinematicSwarm(SampledKinematics):
         - poses
         - held_twists
 
-    The ``n`` ``SampledKinematicAgent`` blocks in one, with the same functions
-    (``kinematic_agent.sampled_kinematic_poses`` and ``instant_poses``; bit for bit the
-    per-agent rows). Output ``poses`` (12 n): the exact solution with the held twists::
+    The ``n`` ``SampledKinematicAgent`` blocks in one: both are
+    ``kinematic_agent.SampledKinematics`` (one implementation, bit for bit the per-agent
+    rows), with the port names ``twists``, ``poses``, ``held_twists``. Output ``poses``
+    (12 n): the exact solution with the held twists::
 
         G_i(t) = G_i[k] se3_exp(xi_i[k] (t - t_k))  on [t_k, t_{k+1}),  t_k = offset + k h,
         G_i[k + 1] = G_i[k] se3_exp(xi_i[k] h)
