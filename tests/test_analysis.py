@@ -458,6 +458,7 @@ def test_linearization_experiment_finds_the_zero_crossing_at_pi_over_2(tmp_path)
         assert values[0] < 0 < values[1] < values[2]
 
 
+@pytest.mark.slow
 def test_cli_linearize_text_output_dynamic_level_and_angle(capsys):
     assert main(["linearize", "diagrams/dynamic_torque_relative_force.yaml"]) == 0
     out = capsys.readouterr().out

@@ -170,6 +170,7 @@ def test_cluster_gives_the_local_records(cluster, local_records, tmp_path):
     assert _without_wall_time(single.records) == _without_wall_time(alone.records)
 
 
+@pytest.mark.slow
 def test_cli_scheduler_option(cluster, local_records, tmp_path, capsys):
     path = tmp_path / "scenario.yaml"
     path.write_text(SCENARIO)

@@ -199,6 +199,7 @@ def test_figure_metrics_against_scipy(short_runs):
         assert np.all(result.axis_angle_error()[:, 0] == 0)
 
 
+@pytest.mark.slow
 def test_plot_dynamic_consensus_layout_and_data(short_runs, tmp_path):
     titles = ["(18) + (20)", "formation, (19) + (20)"]
     fig = plotting.plot_dynamic_consensus(short_runs, titles)

@@ -160,6 +160,7 @@ def test_wrench_converter_rotates_to_the_world_frame():
         )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rotation", [pytest.param("absolute", marks=pytest.mark.slow), "relative"])
 def test_closed_loop_is_the_same_on_both_plants(rotation):
     """build_diagram's two dynamic plants: same closed loop (Haar rotations, per-agent physical
