@@ -222,7 +222,8 @@ def _suggest(count: float) -> str:
 def check_finite_output(values, *, block: str, time_s: float, inputs=None, agents=None):
     """Raise :class:`NonFiniteError` if the float array ``values`` has a non-finite entry.
 
-    For the controllers' outputs: ``block`` names the system (:func:`system_label`),
+    For the controllers' outputs: ``block`` names the system (:func:`system_label`), ``time_s``
+    is the context's time [s] (a float or an AutoDiffXd, read on failure only),
     ``agents`` maps entry rows to agent indices (``values`` is ``(rows, k)``), ``inputs`` is
     ``(n, m)`` per-agent input rows (or a function returning them, called on failure only)
     searched for the non-finite input that caused it. Object (AutoDiffXd) arrays pass.
@@ -230,6 +231,7 @@ def check_finite_output(values, *, block: str, time_s: float, inputs=None, agent
     values = np.asarray(values)
     if values.dtype == object or np.isfinite(values).all():
         return
+    time_s = getattr(time_s, "value", lambda: time_s)()  # an AutoDiffXd time: its value
     rows = np.atleast_2d(values)
     row = int(np.flatnonzero(~np.isfinite(rows).all(axis=1))[0])
     agent = row if agents is None else int(np.asarray(agents).reshape(-1)[row])

@@ -14,10 +14,15 @@ import pytest
 
 from drake_consensus import guards, layout, montecarlo
 from drake_consensus.build import build_diagram
+from drake_consensus.dynamic_laws import DynamicLawSpec
 from drake_consensus.laws import LawSpec
 from drake_consensus.scenario import dump_scenario, load_scenario
 from drake_consensus.simulation import simulate
-from drake_consensus.systems import ConsensusController, SwarmConsensusController
+from drake_consensus.systems import (
+    ConsensusController,
+    SwarmConsensusController,
+    TorqueForceController,
+)
 
 DIAGRAMS = pathlib.Path(__file__).resolve().parents[1] / "diagrams"
 FIG1 = DIAGRAMS / "fig1_first_absolute.yaml"
@@ -256,3 +261,26 @@ def test_a_campaign_stores_timeouts_and_divergences_and_goes_on(tmp_path, monkey
     assert [r.failure_class for r in summary.records] == ["diverged", "diverged"]
     assert all("non-finite" in r.error for r in summary.records)
     assert "timeout" in montecarlo.FAILURE_CLASSES
+
+
+def test_a_nan_pose_on_a_torque_force_controller_is_an_error_naming_agent_and_block():
+    n = 3
+    G = np.tile(np.eye(4), (n, 1, 1))
+    G[2, 1, 1] = np.nan
+    controller = TorqueForceController(
+        agent_index=1,
+        num_agents=n,
+        law=DynamicLawSpec(),
+        inertia=np.eye(3),
+        mass=1.0,
+        adjacency=np.ones((n, n)),
+    )
+    controller.set_name("tf")
+    context = controller.CreateDefaultContext()
+    controller.get_input_port(0).FixValue(context, layout.pack_poses(G))
+    controller.get_input_port(1).FixValue(context, np.zeros(6 * n))
+    with pytest.raises(guards.NonFiniteError) as raised:
+        controller.get_output_port(0).Eval(context)
+    message = str(raised.value)
+    assert "'tf' (TorqueForceController)" in message and "for agent 1" in message
+    assert "input pose of agent 2 is not finite" in message

@@ -140,7 +140,7 @@ def KinematicLawController_(T):
             check_finite_output(
                 twists,
                 block=system_label(self),
-                time_s=float(context.get_time()),
+                time_s=context.get_time(),
                 inputs=lambda: value_array(self._poses_port.Eval(context)).reshape(
                     self._n, POSE_SIZE
                 ),

@@ -12,6 +12,7 @@ from .._checks import check_count, check_instance
 from ..dynamic_laws import DynamicLawSpec, check_inertia, check_masses, dynamic_wrench
 from ..edges import EdgeList
 from ..graphs import check_adjacency
+from ..guards import check_finite_output, system_label
 from ..laws import check_formation
 from ..layout import POSE_SIZE, TWIST_SIZE, WRENCH_SIZE, unpack_poses
 from ..scalars import is_object_array, zeros_like_scalars
@@ -168,6 +169,13 @@ def TorqueForceController_(T):
                 self._m,
                 self._G_star,
                 check=False,
+            )
+            check_finite_output(  # a non-finite wrench names the block, agent, time and input
+                wrench[self._local_i],
+                block=system_label(self),
+                time_s=context.get_time(),
+                inputs=lambda: self._poses.Eval(context).reshape(self._n, POSE_SIZE),
+                agents=[self._i],
             )
             output.SetFromVector(wrench[self._local_i])
 
