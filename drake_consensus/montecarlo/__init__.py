@@ -30,9 +30,10 @@ Guarantees:
   simulation per run; :func:`replay_run` always does.
 
 Parallelism uses ``multiprocessing`` with the ``spawn`` context (pydrake objects are not
-picklable and Drake's ``MonteCarloSimulation`` is serial from Python): each worker builds its
-own systems from the pickled scenario dataclass; chunks of runs (single runs on the single
-path) are dispatched with ``imap_unordered(chunksize=1)``. With ``scheduler="tcp://HOST:PORT"``
+picklable and Drake's ``MonteCarloSimulation`` is serial from Python): with K workers the
+calling process is one of them and K - 1 are spawned; each builds its own systems from the
+pickled scenario dataclass; chunks of runs (single runs on the single path) are handed out one
+at a time. With ``scheduler="tcp://HOST:PORT"``
 the chunks go to the workers of a running Dask cluster instead (``pip install distributed``);
 the records stream into the same store from the calling process.
 

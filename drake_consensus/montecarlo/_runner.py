@@ -12,6 +12,7 @@ store from this process only, so a chunk that is retried elsewhere cannot write 
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import hashlib
 import multiprocessing
@@ -408,6 +409,15 @@ def run_campaign(
 
 
 def _dispatch(context, pending: Sequence[int], workers, mp_context, finish, chunk_size) -> None:
+    """Run the chunks of ``pending`` on ``workers`` processes, this one included.
+
+    The calling process is one of the workers: it has imported everything already, so only
+    ``workers - 1`` processes are spawned (each pays an interpreter start-up and the imports,
+    1-3 s, against ~10 s of work per worker in a 1000-run ensemble campaign). The spawned
+    workers take chunks from the front of the list (up to two at a time each, so that none
+    waits for this process); this process takes them from the back and hands on the finished
+    records between its own chunks.
+    """
     if not pending:
         return
     if context.path == "ensemble":
@@ -421,12 +431,32 @@ def _dispatch(context, pending: Sequence[int], workers, mp_context, finish, chun
                 finish(record)
         return
     pool = multiprocessing.get_context(mp_context).Pool(
-        workers, initializer=_init_worker, initargs=(context,)
+        workers - 1, initializer=_init_worker, initargs=(context,)
     )
-    try:
-        for records in pool.imap_unordered(_worker_chunk, chunks, chunksize=1):
-            for record in records:
+    queue = collections.deque(chunks)
+    outstanding = collections.deque()
+    spawned = workers - 1
+
+    def feed() -> None:
+        # Two chunks per spawned worker (one running, one queued) while there is plenty left;
+        # one each towards the end, so that nobody is left with a backlog when the list runs out.
+        depth = 2 * spawned if len(queue) >= 2 * workers else spawned
+        while queue and len(outstanding) < depth:
+            outstanding.append(pool.apply_async(_worker_chunk, (queue.popleft(),)))
+
+    def collect(wait: bool) -> None:
+        while outstanding and (wait or outstanding[0].ready()):
+            for record in outstanding.popleft().get():
                 finish(record)
+
+    try:
+        feed()
+        while queue:
+            for record in _execute_chunk(context, queue.pop()):
+                finish(record)
+            collect(wait=False)
+            feed()
+        collect(wait=True)
     except BaseException:
         pool.terminate()
         raise
