@@ -243,7 +243,9 @@ def test_set_and_get_poses_round_trip():
 def test_bad_input_raises():
     rng = np.random.default_rng(8)
     G = _poses(3, rng)
-    with pytest.raises(ValueError, match=r"initial_poses must be a stack of poses of shape \(n, 4, 4\)"):
+    with pytest.raises(
+        ValueError, match=r"initial_poses must be a stack of poses of shape \(n, 4, 4\)"
+    ):
         KinematicSwarm(initial_poses=G[0])
     bad = G.copy()
     bad[1, :3, :3] *= 1.1
@@ -259,7 +261,7 @@ def test_bad_input_raises():
         SampledKinematicSwarm(period=0.0, initial_poses=G)
     with pytest.raises(ValueError, match="num_agents must be an integer >= 1, got 0"):
         SwarmConsensusController(num_agents=0, law=LAWS["(9)"])
-    with pytest.raises(ValueError, match="num_agents must be an integer >= 1, got 2.5"):
+    with pytest.raises(ValueError, match=r"num_agents must be an integer >= 1, got 2\.5"):
         SwarmConsensusController(num_agents=2.5, law=LAWS["(9)"])
     with pytest.raises(ValueError, match=r"law must be a laws\.LawSpec"):
         SwarmConsensusController(num_agents=3, law="first_absolute")
