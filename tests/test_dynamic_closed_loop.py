@@ -88,9 +88,7 @@ def _simulate(A, law, G0, xi0, T, *, period=0.1, accuracy=1e-8, formation=None):
         dynamic=Dynamic(law=law, inertias=list(J_AGENTS), masses=list(M_AGENTS)),
     )
     with warnings.catch_warnings():
-        warnings.simplefilter(
-            "ignore", ScenarioWarning
-        )  # runs may leave Props. 24/26 regions
+        warnings.simplefilter("ignore", ScenarioWarning)  # runs may leave Props. 24/26 regions
         result = simulate(scenario)
     return result.times, result.poses, result.velocities
 
