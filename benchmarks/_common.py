@@ -107,3 +107,68 @@ def table(headers, rows) -> str:
 def run_built(scenario):
     """Monte Carlo run function: ``simulation.simulate`` of :func:`build` (picklable)."""
     return simulate(build(scenario))
+
+
+# -- the plain numpy + scipy reference of the closed loop ---------------------------------
+
+
+def rotations_of_quaternions(q):
+    """``R(q / |q|)`` of quaternions ``q (n, 4)`` (wxyz) and ``|q|^2``."""
+    norm2 = np.einsum("ij,ij->i", q, q)
+    w, a, b, c = (q / np.sqrt(norm2)[:, None]).T
+    R = np.empty((q.shape[0], 3, 3))
+    R[:, 0, 0] = 1 - 2 * (b * b + c * c)
+    R[:, 0, 1] = 2 * (a * b - w * c)
+    R[:, 0, 2] = 2 * (a * c + w * b)
+    R[:, 1, 0] = 2 * (a * b + w * c)
+    R[:, 1, 1] = 1 - 2 * (a * a + c * c)
+    R[:, 1, 2] = 2 * (b * c - w * a)
+    R[:, 2, 0] = 2 * (a * c - w * b)
+    R[:, 2, 1] = 2 * (b * c + w * a)
+    R[:, 2, 2] = 1 - 2 * (a * a + b * b)
+    return R, norm2
+
+
+def _vee_skew(M):
+    """``(M - M^T)^vee`` of ``M (..., 3, 3)``."""
+    return np.stack(
+        [M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]],
+        axis=-1,
+    )
+
+
+def plain_rhs(t, y, A, degrees, relative, edges, lam=1.0):
+    """Law (9) or (10) in closed loop with the quaternion kinematics, numpy only.
+
+    ``edges = (i, j, a)``: the receivers, senders and weights of ``A``'s off-diagonal entries
+    (law (10) is summed over them; law (9) uses ``A`` and its row sums ``degrees``).
+    """
+    n = A.shape[0]
+    x = y.reshape(n, 7)
+    q, T = x[:, :4], x[:, 4:]
+    R, norm2 = rotations_of_quaternions(q)
+    if relative:  # (10): xi_i = sum_j a_ij (G_ij - G_ij^-1), G_ij = G_i^-1 G_j
+        i, j, a = edges
+        Rt = np.swapaxes(R, 1, 2)
+        R_ij = Rt[i] @ R[j]
+        dT = (T[j] - T[i])[:, :, None]
+        per_edge = np.empty((i.size, 6))
+        per_edge[:, :3] = _vee_skew(R_ij)
+        per_edge[:, 3:] = (Rt[i] @ dT + Rt[j] @ dT)[:, :, 0]
+        xi = np.zeros((n, 6))
+        np.add.at(xi, i, a[:, None] * per_edge)
+    else:  # (9): xi_i = sum_j a_ij (phi_j - phi_i), phi = [(R - R^T)^vee, T + R^T T]
+        phi = np.empty((n, 6))
+        phi[:, :3] = _vee_skew(R)
+        phi[:, 3:] = T + np.einsum("nji,nj->ni", R, T)
+        xi = A @ phi - degrees[:, None] * phi
+    ox, oy, oz = xi[:, 0], xi[:, 1], xi[:, 2]
+    w, a, b, c = q.T
+    s = lam * (1.0 - norm2)
+    dx = np.empty((n, 7))
+    dx[:, 0] = 0.5 * (-a * ox - b * oy - c * oz) + s * w
+    dx[:, 1] = 0.5 * (w * ox + b * oz - c * oy) + s * a
+    dx[:, 2] = 0.5 * (w * oy - a * oz + c * ox) + s * b
+    dx[:, 3] = 0.5 * (w * oz + a * oy - b * ox) + s * c
+    dx[:, 4:] = (R @ xi[:, 3:, None])[:, :, 0]
+    return dx.ravel()

@@ -30,7 +30,7 @@ import dataclasses
 import time
 
 import numpy as np
-from _common import machine_info, table, time_simulation, with_form
+from _common import machine_info, plain_rhs, table, time_simulation, with_form
 from scipy.integrate import solve_ivp
 
 from drake_consensus.lie import rotation_to_quaternion
@@ -43,43 +43,6 @@ def scenario_single(horizon: float = 50.0) -> Scenario:
     s.graph.kind = "random"
     s.initial.rotations = "ball"
     return s.validate()
-
-
-def plain_rhs(t, y, A, degrees, lam):
-    """Law (9) closed loop, batched over agents (numpy only)."""
-    n = A.shape[0]
-    x = y.reshape(n, 7)
-    q = x[:, :4]
-    T = x[:, 4:]
-    norm2 = np.einsum("ij,ij->i", q, q)
-    w, a, b, c = (q / np.sqrt(norm2)[:, None]).T
-    R = np.empty((n, 3, 3))
-    R[:, 0, 0] = 1 - 2 * (b * b + c * c)
-    R[:, 0, 1] = 2 * (a * b - w * c)
-    R[:, 0, 2] = 2 * (a * c + w * b)
-    R[:, 1, 0] = 2 * (a * b + w * c)
-    R[:, 1, 1] = 1 - 2 * (a * a + c * c)
-    R[:, 1, 2] = 2 * (b * c - w * a)
-    R[:, 2, 0] = 2 * (a * c - w * b)
-    R[:, 2, 1] = 2 * (b * c + w * a)
-    R[:, 2, 2] = 1 - 2 * (a * a + b * b)
-    # (9): xi_i = sum_j a_ij (phi_j - phi_i), phi = [(R - R^T)^vee, T + R^T T]
-    phi = np.empty((n, 6))
-    phi[:, 0] = R[:, 2, 1] - R[:, 1, 2]
-    phi[:, 1] = R[:, 0, 2] - R[:, 2, 0]
-    phi[:, 2] = R[:, 1, 0] - R[:, 0, 1]
-    phi[:, 3:] = T + np.einsum("nji,nj->ni", R, T)
-    xi = A @ phi - degrees[:, None] * phi
-    ox, oy, oz = xi[:, 0], xi[:, 1], xi[:, 2]
-    w, a, b, c = q.T
-    s = lam * (1.0 - norm2)
-    dx = np.empty((n, 7))
-    dx[:, 0] = 0.5 * (-a * ox - b * oy - c * oz) + s * w
-    dx[:, 1] = 0.5 * (w * ox + b * oz - c * oy) + s * a
-    dx[:, 2] = 0.5 * (w * oy - a * oz + c * ox) + s * b
-    dx[:, 3] = 0.5 * (w * oz + a * oy - b * ox) + s * c
-    dx[:, 4:] = np.einsum("nij,nj->ni", R, xi[:, 3:])
-    return dx.ravel()
 
 
 def time_plain(scenario, max_step=None, fixed_step=None):
@@ -100,7 +63,7 @@ def time_plain(scenario, max_step=None, fixed_step=None):
         y0,
         method="RK23",
         t_eval=t_eval,
-        args=(A, A.sum(axis=1), 1.0),
+        args=(A, A.sum(axis=1), False, None, 1.0),  # law (9)
         **options,
     )
     wall = time.perf_counter() - start

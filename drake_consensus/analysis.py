@@ -62,12 +62,11 @@ from .builders import (
     AddPoseBus,
     AddSwarmConsensusController,
 )
-from .edges import EdgeList
 from .layout import pack_adjacency
 from .lie import quaternion_to_rotation, se3_log, so3_exp, so3_log
+from .montecarlo import make_ensemble
 from .scenario import FIXED_GRAPH_KINDS, Realization, Scenario, realize
 from .simulation import simulate
-from .systems import KinematicEnsemble
 
 __all__ = [
     "EQUILIBRIUM_CLASSES",
@@ -710,16 +709,8 @@ def end_states(scenario: Scenario, seeds) -> np.ndarray:
     if not seeds:
         return np.zeros((0, scenario.num_agents, 4, 4))
     realizations = [realize(dataclasses.replace(scenario, seed=s), warn=False) for s in seeds]
-    formation = None
-    if realizations[0].formation is not None:
-        formation = np.stack([r.formation for r in realizations])
-    ensemble = KinematicEnsemble(
-        law=scenario.law,
-        initial_poses=np.stack([r.initial_poses for r in realizations]),
-        edge_lists=[EdgeList.from_adjacency(r.initial_adjacency) for r in realizations],
-        formation=formation,
-        horizon=scenario.horizon,
-        log_period=scenario.horizon,
+    ensemble = make_ensemble(
+        scenario.law, realizations, horizon=scenario.horizon, log_period=scenario.horizon
     )
     simulator = Simulator(ensemble)
     ApplySimulatorConfig(scenario.integrator.to_simulator_config(), simulator)

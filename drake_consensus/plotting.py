@@ -588,6 +588,16 @@ def plot_exponential_rate(
     return fig
 
 
+def _finish_single_axes(fig, ax, xlabel: str, ylabel: str, title: str):
+    """Labels, title, grid and legend of a one-panel figure; returns the figure."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
 def plot_spectrum(eigenvalues, *, title: str = "disagreement spectrum", tolerance=None):
     """The eigenvalues ``lambda`` (complex, 1/s) in the complex plane, the imaginary axis drawn.
 
@@ -609,12 +619,9 @@ def plot_spectrum(eigenvalues, *, title: str = "disagreement spectrum", toleranc
         ax.plot(
             z.real[unstable], z.imag[unstable], "o", color="tab:red", label=r"$\mathrm{Re} > 0$"
         )
-    ax.set_xlabel(r"$\mathrm{Re}\,\lambda$ [1/s]")
-    ax.set_ylabel(r"$\mathrm{Im}\,\lambda$ [1/s]")
-    ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    return fig
+    return _finish_single_axes(
+        fig, ax, r"$\mathrm{Re}\,\lambda$ [1/s]", r"$\mathrm{Im}\,\lambda$ [1/s]", title
+    )
 
 
 def plot_angle_sweep(
@@ -637,12 +644,13 @@ def plot_angle_sweep(
     styles = _LINE_STYLES * len(curves)
     for (label, values), style in zip(curves.items(), styles[: len(curves)], strict=True):
         ax.plot(angles, np.asarray(values, dtype=float), style, label=label)
-    ax.set_xlabel(r"consensus angle $\theta$ [rad]")
-    ax.set_ylabel(r"$\max\,\mathrm{Re}\,\lambda$ of the disagreement spectrum [1/s]")
-    ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    return fig
+    return _finish_single_axes(
+        fig,
+        ax,
+        r"consensus angle $\theta$ [rad]",
+        r"$\max\,\mathrm{Re}\,\lambda$ of the disagreement spectrum [1/s]",
+        title,
+    )
 
 
 def save_figure(fig, path, *, dpi: int = DPI) -> pathlib.Path:

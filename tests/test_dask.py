@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
+from campaign_scenarios import haar_campaign
 from distributed import Client
 
 from drake_consensus import cli
@@ -25,19 +26,21 @@ from drake_consensus.montecarlo import CampaignInterrupted, load_campaign, run_c
 STARTUP_TIMEOUT = 120.0
 """Seconds for the scheduler file and both workers to appear (pydrake imports are slow)."""
 
-SCENARIO = """
-name: dask_test
-num_agents: 5
-seed: 11
-horizon: 30.0
-log_period: 0.5
-initial: {rotations: haar, translations: unit_cube}
-law: {kind: first_absolute}
-graph: {kind: random, density: 0.5}
-integrator: {scheme: runge_kutta3, accuracy: 1.0e-6, max_step: 0.5}
-"""
+SCENARIO = haar_campaign(name="dask_test", seed=11, horizon=30.0)
 
 CHUNK = 20
+
+
+def _cluster_campaign(store, cluster, runs: int = 80):
+    """The test campaign on the cluster, in chunks of CHUNK runs, streamed into ``store``."""
+    return run_campaign(
+        SCENARIO,
+        runs=runs,
+        store=store,
+        progress=False,
+        chunk_size=CHUNK,
+        scheduler=cluster["address"],
+    )
 
 
 def _dask(args, log: Path) -> subprocess.Popen:
@@ -219,25 +222,11 @@ def test_interrupted_campaign_resumes_from_its_store(cluster, local_records, tmp
     watcher = threading.Thread(target=interrupt_after_first_chunk, daemon=True)
     watcher.start()
     with pytest.raises(CampaignInterrupted) as interrupted:
-        run_campaign(
-            SCENARIO,
-            runs=80,
-            store=store,
-            progress=False,
-            chunk_size=CHUNK,
-            scheduler=cluster["address"],
-        )
+        _cluster_campaign(store, cluster)
     watcher.join(timeout=5)
     partial = interrupted.value.summary.num_runs
     assert CHUNK <= partial < 80
-    resumed = run_campaign(
-        SCENARIO,
-        runs=80,
-        store=store,
-        progress=False,
-        chunk_size=CHUNK,
-        scheduler=cluster["address"],
-    )
+    resumed = _cluster_campaign(store, cluster)
     indices = [line["run_index"] for line in _run_lines(store)]
     assert sorted(indices) == list(range(80))  # every run once
     sessions = [json.loads(line) for line in store.read_text().splitlines() if '"session"' in line]
@@ -277,14 +266,7 @@ def test_killed_worker_loses_and_duplicates_no_run(cluster, local_records, tmp_p
 
     watcher = threading.Thread(target=kill_w1_mid_chunk, daemon=True)
     watcher.start()
-    summary = run_campaign(
-        SCENARIO,
-        runs=80,
-        store=store,
-        progress=False,
-        chunk_size=CHUNK,
-        scheduler=cluster["address"],
-    )
+    summary = _cluster_campaign(store, cluster)
     watcher.join(timeout=30)
     assert victim.wait(timeout=20) == -signal.SIGKILL
     assert killed["tasks"] >= 1 and killed["at_runs"] < 80  # it died holding work

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from campaign_scenarios import haar_campaign
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
@@ -31,17 +32,7 @@ from drake_consensus.systems.kinematic_agent import (
     poses_from_kinematic_state,
 )
 
-HAAR = """
-name: ensemble_test
-num_agents: 5
-seed: 3
-horizon: 20.0
-log_period: 0.5
-initial: {rotations: haar, translations: unit_cube}
-law: {kind: first_absolute}
-graph: {kind: random, density: 0.5}
-integrator: {scheme: runge_kutta3, accuracy: 1.0e-6, max_step: 0.5}
-"""
+HAAR = haar_campaign(name="ensemble_test", seed=3, horizon=20.0)
 
 
 def _scenario(text=HAAR, **changes):

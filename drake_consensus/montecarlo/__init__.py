@@ -65,6 +65,7 @@ from ._ensemble import (
     PATHS,
     EnsembleRun,
     ensemble_supported,
+    make_ensemble,
     simulate_ensemble,
     stop_rule_for,
 )
@@ -98,6 +99,7 @@ __all__ = [
     "derive_seed",
     "ensemble_supported",
     "load_campaign",
+    "make_ensemble",
     "replay_run",
     "run_campaign",
     "simulate_ensemble",

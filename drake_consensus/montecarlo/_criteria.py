@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from typing import Any
 
 import numpy as np
@@ -218,6 +219,31 @@ def classify_run(trace, criterion: SuccessCriterion | None = None) -> tuple[bool
 def _finite_or_none(x) -> float | None:
     x = float(x)
     return x if math.isfinite(x) else None
+
+
+MAX_RUN_WARNINGS = 5
+"""At most this many distinct warning messages are kept per run, each cut to 300 characters."""
+
+
+def run_warnings(caught) -> tuple[str, ...]:
+    """The distinct ``UserWarning`` messages of a run (``warnings.catch_warnings(record=True)``).
+
+    Warnings of other categories are not the run's: they are passed on (re-emitted) unchanged.
+    """
+    messages = []
+    for caught_warning in caught:
+        if not issubclass(caught_warning.category, UserWarning):
+            warnings.warn_explicit(
+                caught_warning.message,
+                caught_warning.category,
+                caught_warning.filename,
+                caught_warning.lineno,
+            )
+            continue
+        message = f"{caught_warning.category.__name__}: {caught_warning.message}"[:300]
+        if message not in messages and len(messages) < MAX_RUN_WARNINGS:
+            messages.append(message)
+    return tuple(messages)
 
 
 @dataclasses.dataclass(frozen=True)

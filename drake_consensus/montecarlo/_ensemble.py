@@ -28,6 +28,7 @@ from ..guards import RunGuard
 from ..scenario import realize
 from ..stopping import STOPPING_LAWS, StopRule, max_off_diagonal_degree
 from ..systems.ensemble import KinematicEnsemble
+from ._criteria import run_warnings
 
 __all__ = [
     "EnsembleRun",
@@ -98,20 +99,29 @@ def _realize(scenario, quiet_warnings):
         for category in quiet_warnings:
             warnings.simplefilter("ignore", category)
         realization = realize(scenario)
-    messages = []
-    for caught_warning in caught:
-        if not issubclass(caught_warning.category, UserWarning):
-            warnings.warn_explicit(
-                caught_warning.message,
-                caught_warning.category,
-                caught_warning.filename,
-                caught_warning.lineno,
-            )
-            continue
-        message = f"{caught_warning.category.__name__}: {caught_warning.message}"[:300]
-        if message not in messages and len(messages) < 5:
-            messages.append(message)
-    return realization, tuple(messages)
+    return realization, run_warnings(caught)
+
+
+def make_ensemble(
+    law, realizations, *, horizon: float, log_period: float, stop_rule: StopRule | None = None
+) -> KinematicEnsemble:
+    """One :class:`~drake_consensus.systems.KinematicEnsemble` named ``ensemble`` of the runs
+    ``realizations`` (fixed graphs: each run's initial graph; formations if they have one)."""
+    formation = None
+    if realizations[0].formation is not None:
+        formation = np.stack([r.formation for r in realizations])
+    ensemble = KinematicEnsemble(
+        law=law,
+        initial_poses=np.stack([r.initial_poses for r in realizations]),
+        edge_lists=[EdgeList.from_adjacency(r.initial_adjacency) for r in realizations],
+        formation=formation,
+        horizon=horizon,
+        log_period=log_period,
+        stop_rule=stop_rule,
+        degrees=[max_off_diagonal_degree(r.initial_adjacency) for r in realizations],
+    )
+    ensemble.set_name("ensemble")
+    return ensemble
 
 
 def simulate_ensemble(
@@ -142,29 +152,18 @@ def simulate_ensemble(
     if not ok:
         raise ValueError(f"scenario {first.name!r} cannot run as an ensemble: {why}")
     realizations, messages = zip(*(_realize(s, quiet_warnings) for s in scenarios), strict=True)
-    edge_lists, degrees = [], []
     for s, realization in zip(scenarios, realizations, strict=True):
         if len(realization.schedule.switching_times):
             raise ValueError(
                 f"run with seed {s.seed} has a switching graph; the ensemble needs fixed graphs"
             )
-        A = realization.initial_adjacency
-        edge_lists.append(EdgeList.from_adjacency(A))
-        degrees.append(max_off_diagonal_degree(A))
-    formation = None
-    if realizations[0].formation is not None:
-        formation = np.stack([r.formation for r in realizations])
-    ensemble = KinematicEnsemble(
-        law=first.law,
-        initial_poses=np.stack([r.initial_poses for r in realizations]),
-        edge_lists=edge_lists,
-        formation=formation,
+    ensemble = make_ensemble(
+        first.law,
+        realizations,
         horizon=first.horizon,
         log_period=first.log_period,
         stop_rule=stop_rule,
-        degrees=degrees,
     )
-    ensemble.set_name("ensemble")
     # The leaf system alone, no Diagram: see KinematicEnsemble (the integrator's cost).
     simulator = Simulator(ensemble)
     ApplySimulatorConfig(first.integrator.to_simulator_config(), simulator)

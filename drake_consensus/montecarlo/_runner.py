@@ -31,7 +31,13 @@ from tqdm import tqdm
 from .._checks import check_choice, check_count
 from ..guards import NonFiniteError, RunBudgetExceeded
 from ..provenance import versions
-from ._criteria import DisagreementTrace, RunRecord, SuccessCriterion, trace_from_result
+from ._criteria import (
+    DisagreementTrace,
+    RunRecord,
+    SuccessCriterion,
+    run_warnings,
+    trace_from_result,
+)
 from ._dask import dispatch_dask, is_client
 from ._ensemble import (
     CHUNK_SIZE,
@@ -99,21 +105,8 @@ def _execute(context: _RunContext, run_index: int) -> RunRecord:
             error="".join(traceback.format_exception_only(error)).strip(),
         )
     wall_time = time.perf_counter() - start
-    messages = []
-    for caught_warning in caught:
-        if not issubclass(caught_warning.category, UserWarning):  # not ours: pass it on
-            warnings.warn_explicit(
-                caught_warning.message,
-                caught_warning.category,
-                caught_warning.filename,
-                caught_warning.lineno,
-            )
-            continue
-        message = f"{caught_warning.category.__name__}: {caught_warning.message}"[:300]
-        if message not in messages and len(messages) < 5:
-            messages.append(message)
     return RunRecord.from_trace(
-        run_index, seed, trace, context.criterion, wall_time, warnings=messages
+        run_index, seed, trace, context.criterion, wall_time, warnings=run_warnings(caught)
     )
 
 
