@@ -1,0 +1,31 @@
+# Law (10) read in the spatial frame (dG/dt = xi^ G, law10_spatial.py), the paper's Monte Carlo
+# set-up of Section 5.1 with initial rotations uniform (Haar) on SO(3), ROTATIONS ONLY: translations start at
+# zero and stay there (the spatial reading's translations drift to ~1e6 m and make a 100 s run
+# cost ~70 s, docs/paper_notes.md). Run from the repository root:
+#   PYTHONPATH=docs/readings drake-consensus montecarlo docs/readings/law10_spatial_haar.yaml --runs 1000
+name: law10_spatial_haar
+description: "law (10) in the spatial frame, rotations only, initial rotations uniform (Haar) on SO(3)"
+num_agents: 5
+seed: 0
+level: kinematic
+form: swarm
+horizon: 100.0
+log_period: 0.5
+initial:
+  rotations: haar
+  translations: zero
+  frame: poses
+formation:
+  kind: none
+law:
+  kind: custom
+  function: "law10_spatial:law10_spatial"
+graph:
+  kind: random
+  density: 0.5
+measurement:
+  sampling_period: 0.0
+integrator:
+  scheme: runge_kutta3
+  accuracy: 1.0e-06
+  max_step: 0.5
