@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import os
 import sys
 import zlib
 from collections.abc import Callable
@@ -85,8 +86,15 @@ def resolve_law_function(reference: str, *, key: str = "function") -> Callable:
             "'path/to/file.py:function'"
         )
     is_file = source.endswith(".py")
+    # Looked up on every evaluation: a key without a filesystem call first (a relative file
+    # reference is relative to the current directory), then the resolved path.
+    fast_key = reference if not is_file or Path(source).is_absolute() else (os.getcwd(), reference)
+    function = _RESOLVED.get(fast_key)
+    if function is not None:
+        return function
     cache_key = f"{Path(source).resolve()}:{name}" if is_file else reference
     if cache_key in _RESOLVED:
+        _RESOLVED[fast_key] = _RESOLVED[cache_key]
         return _RESOLVED[cache_key]
     try:
         module = _load_file(source) if is_file else importlib.import_module(source)
@@ -109,7 +117,7 @@ def resolve_law_function(reference: str, *, key: str = "function") -> Callable:
             f"{key}: {reference!r} names a {type(function).__name__}, expected a callable "
             "f(G, edges) -> twists"
         )
-    _RESOLVED[cache_key] = function
+    _RESOLVED[cache_key] = _RESOLVED[fast_key] = function
     return function
 
 

@@ -22,7 +22,6 @@ __all__ = [
     "as_scalar_array",
     "empty_like_scalars",
     "is_object_array",
-    "scalar_dtype",
     "solve3",
     "value_array",
     "vector_norm",
@@ -59,16 +58,8 @@ def as_scalar_array(x) -> np.ndarray:
     return np.asarray(x, dtype=float)
 
 
-def scalar_dtype(*arrays) -> np.dtype:
-    """``object`` if any of ``arrays`` is an object array, else float64."""
-    for a in arrays:
-        if isinstance(a, np.ndarray) and a.dtype is _OBJECT:
-            return _OBJECT
-    return _FLOAT
-
-
 def empty_like_scalars(shape, *arrays) -> np.ndarray:
-    """``np.empty(shape)`` of :func:`scalar_dtype` of ``arrays`` (float64 for float inputs)."""
+    """``np.empty(shape)``: dtype object if any of ``arrays`` is an object array, else float."""
     for a in arrays:
         if isinstance(a, np.ndarray) and a.dtype is _OBJECT:
             return np.empty(shape, dtype=_OBJECT)
@@ -76,7 +67,7 @@ def empty_like_scalars(shape, *arrays) -> np.ndarray:
 
 
 def zeros_like_scalars(shape, *arrays) -> np.ndarray:
-    """``np.zeros(shape)`` of :func:`scalar_dtype` of ``arrays`` (object zeros are float 0.0)."""
+    """``np.zeros(shape)``: dtype object (zeros 0.0) if any of ``arrays`` is one, else float."""
     for a in arrays:
         if isinstance(a, np.ndarray) and a.dtype is _OBJECT:
             out = np.empty(shape, dtype=_OBJECT)

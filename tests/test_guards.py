@@ -6,6 +6,7 @@ Inputs that could hang or abort run in a subprocess with a timeout.
 import json
 import os
 import pathlib
+import re
 import subprocess
 import sys
 
@@ -150,7 +151,8 @@ def test_a_blown_up_run_stops_at_the_first_non_finite_value(form):
         simulate(scenario)
     message = str(raised.value)
     assert "non-finite" in message and "agent " in message and "t = 0.0" in message
-    assert ("controller" in message) or ("state" in message)
+    # the first non-finite value is named by its block: a controller's output or an agent's state
+    assert re.search(r"'(controller(_\d+)?|agent_\d+|agents?)' \(", message), message
 
 
 @pytest.mark.parametrize("form", ["per_agent", "swarm"])
