@@ -88,7 +88,7 @@ from ._single_experiments import (
     run_fig2,
     run_linearization,
 )
-from .montecarlo import DisagreementTrace, SuccessCriterion
+from .montecarlo import SuccessCriterion, trace_from_result
 from .plotting import plot_campaign_evolution, plot_sampled, save_figure
 from .provenance import json_default, versions
 from .scenario import ScenarioWarning
@@ -169,9 +169,7 @@ class TraceRecordingRun:
 
     def __call__(self, scenario):
         result = simulate_quietly(scenario)
-        trace = DisagreementTrace(
-            result.times, result.max_geodesic_disagreement(), result.translation_disagreement()
-        )
+        trace = trace_from_result(result)
         self.record_trace(scenario, trace)
         return trace
 

@@ -272,9 +272,12 @@ def test_stop_rule_decides_with_the_translation_bound():
         rule.decided(10.0, r, d, degrees), [True, False, False, True, False]
     )
     assert rule.decided(100.0, r, d, degrees)[1]  # no time left: no growth
-    # The bound is exact for the worst case it assumes: d (H) = d e^{2 k Delta r (H - t)}.
+    # The bound is d (H) = d e^{2 k Delta r (H - t)}: decided just below the tolerance it
+    # predicts, not just above it.
     bound = 9e-4 * math.exp(2 * 2.0 * 5e-4 * 90.0)
-    assert bound > 1e-3
+    for tolerance, decided in ((bound * (1 + 1e-9), True), (bound * (1 - 1e-9), False)):
+        rule_at = StopRule(1e-3, tolerance, 100.0)
+        assert rule_at.decided(10.0, r, d, degrees)[1] == decided, (tolerance, decided)
     # gain 5: 5e-4 e^{0.9} = 1.2e-3 > 1e-3
     assert not StopRule(1e-3, 1e-3, 100.0, translation_gain=5.0).decided(10.0, r, d, degrees)[0]
     # Rotations must also be inside the hull argument's ball (pi / 4), whatever the tolerance.
