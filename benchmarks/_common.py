@@ -18,7 +18,7 @@ import scipy
 
 from drake_consensus.build import build_diagram
 from drake_consensus.layout import unpack_poses
-from drake_consensus.simulation import make_simulator, simulate
+from drake_consensus.simulation import make_simulator
 
 
 def machine_info() -> str:
@@ -102,11 +102,6 @@ def table(headers, rows) -> str:
     ]
     lines.insert(1, "|" + "|".join("-" * (w + 2) for w in widths) + "|")
     return "\n".join(lines)
-
-
-def run_built(scenario):
-    """Monte Carlo run function: ``simulation.simulate`` of :func:`build` (picklable)."""
-    return simulate(build(scenario))
 
 
 # -- the plain numpy + scipy reference of the closed loop ---------------------------------

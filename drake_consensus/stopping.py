@@ -6,11 +6,11 @@ the rotations of the ``G~_i`` is below ``tol_r`` and the translation disagreemen
 these two inequalities then hold at every later sample up to ``H``; the argument, law by law,
 is in docs/early_stop.md. In short, for law (10) (``kind: first_relative``) on any graph:
 
-* rotations: the angular part of (10) is law (12) with ``y = (R - R^T)^vee`` (``r' = pi / 2``),
-  whose Rodrigues parameters about any rotation ``Q`` with all ``R~_i`` in ``B_q(Q)``,
-  ``q < pi / 4``, move inward into the convex hull of the neighbours' (the paper's Theorem
-  thm:3); the hull, hence the max pairwise geodesic distance, is non-increasing:
-  ``r(t) <= r(t_s)`` for ``t >= t_s`` once ``r(t_s) < pi / 4``;
+* rotations: the angular part of (10) is law (12) with ``y = (R - R^T)^vee`` (injectivity
+  radius ``r = pi / 2``), whose Rodrigues parameters about any rotation ``Q`` with all ``R~_i``
+  in ``B_q(Q)``, ``q < r / 2 = pi / 4``, move inward into the convex hull of the neighbours'
+  (the paper's Theorem 16); the hull, hence the max pairwise geodesic distance, is
+  non-increasing: ``r(t) <= r(t_s)`` for ``t >= t_s`` once ``r(t_s) < pi / 4``;
 * translations: ``dT_i/dt = k_v sum_j a_ij (I + R_i R_j^T)(T_j - T_i)`` gives
   ``D+ d <= 2 k_v Delta r d`` (``Delta`` the largest weighted in-degree without the self-loop),
   so ``d(H) <= d(t_s) exp(2 k_v Delta r(t_s) (H - t_s))``.
@@ -22,12 +22,12 @@ A run of law (10) is *decided* at ``t_s`` when ``r(t_s) < min(tol_r, pi / 4)`` a
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
 from ._checks import check_nonnegative, check_positive
 from .lie import so3_angle
+from .representations import REPRESENTATIONS
 
 __all__ = [
     "STOPPING_LAWS",
@@ -39,8 +39,9 @@ __all__ = [
 STOPPING_LAWS = ("first_relative",)
 """Law kinds (``LawSpec.kind``) with a proof that a decided run keeps its class."""
 
-_HULL_RADIUS = math.pi / 4
-"""The rotations' convex-hull argument needs them in a ball of radius < r' / 2 = pi / 4."""
+_HULL_RADIUS = REPRESENTATIONS["sin"].injectivity_radius / 2
+"""The rotations' convex-hull argument (Theorem 16) needs them in a ball of radius
+q < r / 2 = pi / 4, with r = pi / 2 the injectivity radius of ``(R - R^T)^vee``."""
 
 
 def max_off_diagonal_degree(A) -> float:

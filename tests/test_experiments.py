@@ -127,9 +127,9 @@ def test_exponential_rate_matches_the_linearisation_and_the_bound(tmp_path):
         lower = rec["g_prime_0"] * rec["lambda_2"]
         upper = rec["g_prime_0"] * rec["lambda_max"]
         assert 0.999 * lower <= rec["measured_rate"] <= 1.001 * upper
-        # the slowest mode of Drake's linearization: measured to 1e-3 on every graph, weighted
+        # the slowest mode of Drake's linearization: measured to 1e-6 on every graph, weighted
         # ones included, and the linearization's rate is the closed form g'(0) lambda_2
-        assert rec["relative_difference"] < 1e-3
+        assert rec["relative_difference"] < 1e-6
         assert rec["linearisation_rate"] == pytest.approx(rec["closed_form_rate"], rel=1e-9)
         assert rec["linearisation_verdict"] == "stable"
         if rec["graph"] == 0:  # unweighted complete graph: L = n I - 1 1^T, rate g'(0) n
